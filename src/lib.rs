@@ -6,10 +6,20 @@
 //! (JSON summary, CSV history, VTK PolyData for ParaView).
 //!
 //! Threading: a simulation is single-owner state; the Biot–Savart sums inside one
-//! step run on rayon's pool (split over target points). Callers that want to watch a
-//! run (a GUI) call [`core::solver::Simulation::advance`] one step at a time and read
-//! the state between steps.
+//! step run on rayon's pool (split over target points). The window ([`app`]) owns
+//! the UI thread, the wgpu device and egui; a named solver thread ([`worker`]) owns
+//! the simulation, advances it one step at a time and publishes immutable snapshots
+//! ([`scene::Frame`]s, loads) into a latest-wins slot, waking the UI; failures travel
+//! on a separate channel. The panels ([`ui`]) are functions of state that return
+//! actions; [`render`] draws a scene into a texture for the window and for
+//! [`headless`] PNG frames alike.
 
+pub mod app;
 pub mod case;
 pub mod core;
+pub mod headless;
 pub mod output;
+pub mod render;
+pub mod scene;
+pub mod ui;
+pub mod worker;

@@ -6,7 +6,7 @@ use flapwing::case::Case;
 use flapwing::core::solver::Simulation;
 use flapwing::output;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// Unsteady vortex-lattice workbench for flapping-wing design.
 #[derive(Parser)]
@@ -81,10 +81,47 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// Open the workbench on a case (the window is not built yet: runs the case headless).
+    /// Open the workbench window on a case (default: the paper's k = 0.75 case).
     Gui {
         /// The case to open.
         case: Option<PathBuf>,
+        /// Override a key by its dotted path (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Take a screenshot of the window through egui after --after seconds, write it
+        /// here as PNG, then close.
+        #[arg(long, value_name = "PNG")]
+        screenshot: Option<PathBuf>,
+        /// Seconds before the screenshot.
+        #[arg(long, default_value_t = 5.0)]
+        after: f64,
+        /// Measure for this many seconds (the case rerun continuously, one design change
+        /// half way), print frame times and the edit-to-new-frame latency as JSON, close.
+        #[arg(long, value_name = "SECONDS")]
+        measure: Option<f64>,
+        /// With --measure: leave the worker idle after its first run (the window's own cost).
+        #[arg(long)]
+        idle: bool,
+    },
+    /// Run a case offscreen and write every K-th step as PNG plus manifest.json.
+    Render {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Override a key by its dotted path (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output folder (default: a fresh runs/<case>-render-NNN).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Frame size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "1280x720")]
+        size: String,
+        /// Write one frame every K steps (and the last step).
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        /// AZIMUTH,ELEVATION,DISTANCE (deg, deg, root chords); default: fitted to the wake.
+        #[arg(long)]
+        camera: Option<String>,
     },
 }
 
@@ -106,25 +143,75 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Gradient { case, set, method, step, modal, variables, out }) => {
             gradient(&case, &set, &method, step, modal, &variables, out)
         }
-        Some(Command::Gui { case }) => gui(case),
-        None => gui(None),
+        Some(Command::Gui { case, set, screenshot, after, measure, idle }) => {
+            let options = flapwing::app::Options {
+                screenshot: screenshot.map(|p| (p, Duration::from_secs_f64(after.max(0.0)))),
+                measure: measure.map(|m| Duration::from_secs_f64(m.max(0.1))),
+                measure_idle: idle,
+            };
+            gui(case, &set, options)
+        }
+        None => gui(None, &[], flapwing::app::Options::default()),
+        Some(Command::Render { case, set, out, size, every, camera }) => {
+            render(&case, &set, out, &size, every, camera.as_deref())
+        }
     }
 }
 
-/// The main job. The interactive window is not built yet, so this says why no
-/// window opens and runs the paper's k = 0.75 case headless instead.
-fn gui(case: Option<PathBuf>) -> Result<()> {
+/// The main job: the workbench window. Where no display exists it says so and renders
+/// the case headless instead (`flapwing render`).
+fn gui(case: Option<PathBuf>, set: &[String], options: flapwing::app::Options) -> Result<()> {
+    let path = case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE));
+    let loaded = Case::load(&path, set)?;
     let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
-    if has_display {
-        eprintln!("note: the interactive workbench window is not built yet in this version; running headless.");
-    } else {
+    if !has_display {
         eprintln!(
-            "note: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so no window can open; \
-             running the case headless (`flapwing simulate`; open wing.vtp and wake.vtp in ParaView)."
+            "note: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so the window cannot open.\n\
+             note: rendering the case headless instead: `flapwing render {} --out DIR` writes PNG frames \
+             (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
+            path.display()
         );
+        return render(&path, set, None, "1280x720", 1, None);
     }
-    let case = case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE));
-    simulate(&case, &[], None, false)
+    flapwing::app::run(loaded, &path.display().to_string(), options)
+        .context("use `flapwing render CASE --out DIR` for headless PNG frames")
+}
+
+fn render(
+    path: &Path,
+    set: &[String],
+    out: Option<PathBuf>,
+    size: &str,
+    every: usize,
+    camera: Option<&str>,
+) -> Result<()> {
+    use flapwing::headless;
+    let case = Case::load(path, set)?;
+    let size = headless::parse_size(size)?;
+    let camera = camera.map(headless::parse_camera).transpose()?;
+    if every == 0 {
+        bail!("--every 0: must be at least 1");
+    }
+    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-render"));
+    if dir.join("manifest.json").exists() {
+        bail!("{}: already holds a render (manifest.json); choose another --out", dir.display());
+    }
+    let opts =
+        headless::RenderOptions { size, every, camera, progress: std::io::IsTerminal::is_terminal(&std::io::stderr()) };
+    let m = headless::render(path, &case, &dir, &opts)?;
+    println!(
+        "{}: {} frames {}x{} on {} (simulate {:.2} s, render {:.2} s = {:.1} frames/s) -> {}",
+        path.display(),
+        m.frames.len(),
+        m.size[0],
+        m.size[1],
+        m.adapter,
+        m.simulate_seconds,
+        m.render_seconds,
+        m.frames_per_second,
+        dir.display()
+    );
+    Ok(())
 }
 
 /// The case the workbench opens by default.

@@ -1,0 +1,197 @@
+//! `flapwing render`: run a case and write every K-th step as a PNG, offscreen, with
+//! the window's scene code ([`scene`](crate::scene), [`render`](crate::render)).
+//!
+//! The case runs first (the frames are kept, a few MB even for long wakes), then the
+//! camera is fitted to the last frame and the colour scales to all frames, so the
+//! sequence is steady: no camera jumps, colours comparable from frame to frame.
+
+use crate::case::Case;
+use crate::core::solver::Simulation;
+use crate::output;
+use crate::render::{Camera, Renderer, Target, headless_device};
+use crate::scene::{Frame, Mesh, Scales};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// What to render.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    /// Pixels (width, height).
+    pub size: (u32, u32),
+    /// Render every K-th step (the last step always).
+    pub every: usize,
+    /// `(azimuth_deg, elevation_deg, distance in root chords)`; `None` fits the view.
+    pub camera: Option<(f32, f32, f32)>,
+    /// Show progress bars (off in tests).
+    pub progress: bool,
+}
+
+/// One written frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameEntry {
+    /// File name inside the output folder.
+    pub file: String,
+    /// The step drawn.
+    pub step: usize,
+    /// t/T of that step.
+    pub t_over_t: f32,
+    /// Wake panels drawn (full span).
+    pub wake_panels: usize,
+}
+
+/// `manifest.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Manifest {
+    /// The case file rendered.
+    pub case_file: String,
+    /// The resolved case (every default written out).
+    pub case: Case,
+    /// Pixels `[width, height]`.
+    pub size: [u32; 2],
+    /// The camera used.
+    pub camera: CameraEntry,
+    /// The adapter that drew the frames.
+    pub adapter: String,
+    /// Frames, in order.
+    pub frames: Vec<FrameEntry>,
+    /// Seconds simulating.
+    pub simulate_seconds: f64,
+    /// Seconds drawing, reading back and writing PNG.
+    pub render_seconds: f64,
+    /// Frames per second of the drawing phase.
+    pub frames_per_second: f64,
+}
+
+/// The camera, as written in the manifest.
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraEntry {
+    /// Azimuth (deg).
+    pub azimuth_deg: f32,
+    /// Elevation (deg).
+    pub elevation_deg: f32,
+    /// Distance (root chords).
+    pub distance_chords: f32,
+    /// Target (m, scene frame).
+    pub target_m: [f32; 3],
+}
+
+/// Parse `WxH`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let parse = || -> Option<(u32, u32)> {
+        let (w, h) = s.split_once(['x', 'X'])?;
+        let (w, h) = (w.trim().parse().ok()?, h.trim().parse().ok()?);
+        (w > 0 && h > 0 && w <= 8192 && h <= 8192).then_some((w, h))
+    };
+    parse().with_context(|| format!("--size {s:?}: expected WIDTHxHEIGHT, each 1..=8192, e.g. 1280x720"))
+}
+
+/// Parse `azimuth,elevation,distance` (degrees, degrees, root chords).
+pub fn parse_camera(s: &str) -> Result<(f32, f32, f32)> {
+    let v: Vec<f32> = s.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+    match v[..] {
+        [a, e, d] if a.is_finite() && (-90.0..=90.0).contains(&e) && d > 0.0 && d.is_finite() => Ok((a, e, d)),
+        _ => bail!(
+            "--camera {s:?}: expected AZIMUTH,ELEVATION,DISTANCE (degrees, degrees in -90..90, root chords > 0), \
+             e.g. -140,28,12"
+        ),
+    }
+}
+
+/// Run `case` and write the frames and `manifest.json` into `out`.
+pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -> Result<Manifest> {
+    let params = case.resolve()?;
+    let every = opts.every.max(1);
+    let (device, queue, info) = headless_device()?;
+    let started = Instant::now();
+    let mut sim = Simulation::new(params);
+    let steps = sim.params().time.steps;
+    let bar = progress(opts.progress, steps as u64, "simulate");
+    let mut frames = vec![Frame::capture(&sim)];
+    while !sim.is_done() {
+        sim.advance().with_context(|| format!("{}: simulation failed", case_file.display()))?;
+        if sim.step() % every == 0 || sim.is_done() {
+            frames.push(Frame::capture(&sim));
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let simulate_seconds = started.elapsed().as_secs_f64();
+
+    let last = frames.last().context("no frames")?;
+    let mut camera = Camera::fit(last, 0.0);
+    if let Some((az, el, d)) = opts.camera {
+        camera.azimuth_deg = az;
+        camera.elevation_deg = el;
+        camera.distance_m = d * last.chord_m;
+    }
+    let scales = Scales::of(&frames);
+    std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let mut renderer = Renderer::new(&device);
+    let target = Target::new(&device, opts.size);
+    let bar = progress(opts.progress, frames.len() as u64, "render");
+    let started = Instant::now();
+    let mut entries = Vec::with_capacity(frames.len());
+    for (k, frame) in frames.iter().enumerate() {
+        renderer.upload(&device, &queue, &Mesh::build(frame, scales));
+        let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
+        renderer.render(&queue, &mut enc, &target, &camera);
+        queue.submit([enc.finish()]);
+        let img = target.read_rgba(&device, &queue)?;
+        let file = format!("frame_{k:05}.png");
+        output::write_atomic(&out.join(&file), &encode_png(&img)?)
+            .with_context(|| format!("{}: cannot write", out.join(&file).display()))?;
+        entries.push(FrameEntry { file, step: frame.step, t_over_t: frame.t_over_t, wake_panels: frame.wake_panels() });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let render_seconds = started.elapsed().as_secs_f64();
+    let manifest = Manifest {
+        case_file: case_file.display().to_string(),
+        case: case.clone(),
+        size: [target.size.0, target.size.1],
+        camera: CameraEntry {
+            azimuth_deg: camera.azimuth_deg,
+            elevation_deg: camera.elevation_deg,
+            distance_chords: camera.distance_m / last.chord_m,
+            target_m: camera.target_m,
+        },
+        adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+        frames_per_second: entries.len() as f64 / render_seconds.max(1e-9),
+        frames: entries,
+        simulate_seconds,
+        render_seconds,
+    };
+    // The manifest last: a folder with a manifest is complete.
+    output::write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())
+        .with_context(|| format!("{}: cannot write", out.join("manifest.json").display()))?;
+    Ok(manifest)
+}
+
+/// PNG bytes of an RGBA image (fast compression: a 1280x720 frame in a few ms).
+pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Sub,
+    )
+    .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::Rgba8)
+    .context("PNG encoding failed")?;
+    Ok(bytes)
+}
+
+fn progress(show: bool, len: u64, what: &str) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("{msg:>9} [{bar:40}] {pos}/{len} {elapsed} (eta {eta})") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}

@@ -1,0 +1,405 @@
+//! The solver thread behind the window.
+//!
+//! A named thread owns the simulation. The UI sends [`Command`]s on a bounded channel
+//! (matched exhaustively); the worker publishes immutable [`Snapshot`]s into a
+//! latest-wins slot (the UI reads whichever is newest, never a queue of stale ones) and
+//! sends [`Event`]s that must not be lost (finished, failed) on a second channel, then
+//! wakes the UI. Commands that arrive together are coalesced: of several designs only
+//! the last one is run, so a burst of edits costs one restart. A design that is
+//! invalid, or a step that fails (NaN, singular matrix, even a panic in the solver),
+//! ends that run with an [`Event::Failed`]; the thread and the UI's design live on.
+//! Dropping the [`Worker`] sends [`Command::Shutdown`] and joins the thread.
+
+use crate::case::Case;
+use crate::core::loads::Means;
+use crate::core::solver::Simulation;
+use crate::scene::Frame;
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// What the UI asks of the worker.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Replace the design and restart the run from step 0.
+    SetCase(Box<Case>),
+    /// Compute steps continuously.
+    Run,
+    /// Stop computing (the computed steps stay).
+    Pause,
+    /// Compute one step, then pause.
+    Step,
+    /// Restart the current design from step 0.
+    Reset,
+    /// End the thread.
+    Shutdown,
+}
+
+/// Messages that must reach the UI.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// A run of design `generation` completed every step.
+    Finished {
+        /// The design's number.
+        generation: u64,
+        /// Cycle means.
+        means: Means<f64>,
+        /// Seconds it took.
+        seconds: f64,
+    },
+    /// The design could not be run, or a step failed.
+    Failed {
+        /// The design's number.
+        generation: u64,
+        /// Why.
+        message: String,
+    },
+}
+
+/// Where a run stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunState {
+    /// Computing steps.
+    Running,
+    /// Waiting for Run or Step.
+    Paused,
+    /// Every step computed.
+    Done,
+    /// Stopped by a failure.
+    Failed,
+}
+
+/// One row of the load history.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadRow {
+    /// t/T.
+    pub t_over_t: f64,
+    /// Flapping angle (deg).
+    pub flap_deg: f64,
+    /// Lift coefficient.
+    pub cl: f64,
+    /// Thrust coefficient.
+    pub ct: f64,
+    /// Power coefficient.
+    pub cp: f64,
+}
+
+/// The state of the run at one instant, immutable once published.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// The design's number (1 for the first design, +1 for every design run).
+    pub generation: u64,
+    /// Designs the worker has received (after coalescing): a test counter.
+    pub designs_received: u64,
+    /// Where the run stands.
+    pub state: RunState,
+    /// Steps of the case.
+    pub total_steps: usize,
+    /// Steps per period.
+    pub steps_per_period: usize,
+    /// First step of the averaging window.
+    pub average_from: usize,
+    /// Frames of steps `0..=step`.
+    pub frames: Vec<Arc<Frame>>,
+    /// Loads of steps `0..=step`.
+    pub history: Vec<LoadRow>,
+    /// Cycle means, once done.
+    pub means: Option<Means<f64>>,
+    /// The failure, if the run failed.
+    pub error: Option<String>,
+    /// Seconds of the last computed step.
+    pub last_step_seconds: f64,
+    /// Length of the wake at the end of the run (m): U times the run's duration.
+    pub wake_length_m: f64,
+}
+
+impl Snapshot {
+    /// The last computed step.
+    pub fn step(&self) -> usize {
+        self.frames.len().saturating_sub(1)
+    }
+}
+
+/// The UI's handle on the solver thread.
+pub struct Worker {
+    tx: SyncSender<Command>,
+    slot: Arc<Mutex<Option<Arc<Snapshot>>>>,
+    events: Receiver<Event>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// Capacity of the command channel (the UI sends a few commands per user action).
+const COMMANDS: usize = 64;
+/// Capacity of the event channel; the worker blocks rather than drop an event.
+const EVENTS: usize = 256;
+
+impl Worker {
+    /// Start the thread on `case` (it starts running). `wake` is called after every
+    /// publish (the window passes egui's `request_repaint`).
+    pub fn spawn(case: Case, wake: Arc<dyn Fn() + Send + Sync>) -> std::io::Result<Self> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(COMMANDS);
+        let (etx, erx) = std::sync::mpsc::sync_channel(EVENTS);
+        let slot = Arc::new(Mutex::new(None));
+        let state = Solver::new(Arc::clone(&slot), etx, wake);
+        let thread = std::thread::Builder::new().name("flapwing-solver".into()).spawn(move || state.run(case, rx))?;
+        Ok(Self { tx, slot, events: erx, thread: Some(thread) })
+    }
+
+    /// Send a command; fails (without blocking) only if the queue is full or the
+    /// thread is gone.
+    pub fn send(&self, command: Command) -> Result<(), String> {
+        self.tx.try_send(command).map_err(|e| match e {
+            TrySendError::Full(_) => "the solver is busy: command queue full".to_string(),
+            TrySendError::Disconnected(_) => "the solver thread has stopped".to_string(),
+        })
+    }
+
+    /// The newest snapshot.
+    pub fn latest(&self) -> Option<Arc<Snapshot>> {
+        self.slot.lock().map(|s| s.clone()).unwrap_or_else(|p| p.into_inner().clone())
+    }
+
+    /// Every event not yet read.
+    pub fn events(&self) -> Vec<Event> {
+        std::iter::from_fn(|| self.events.try_recv().ok()).collect()
+    }
+
+    /// Wait (up to `timeout`) for a snapshot satisfying `pred` (tests, headless use).
+    pub fn wait_for(&self, timeout: Duration, pred: impl Fn(&Snapshot) -> bool) -> Option<Arc<Snapshot>> {
+        let end = Instant::now() + timeout;
+        loop {
+            if let Some(s) = self.latest().filter(|s| pred(s)) {
+                return Some(s);
+            }
+            if Instant::now() > end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // Blocking send: the worker drains its queue between steps, so this returns
+        // within one step even when the queue is full.
+        let _ = self.tx.send(Command::Shutdown);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The thread's state.
+struct Solver {
+    slot: Arc<Mutex<Option<Arc<Snapshot>>>>,
+    events: SyncSender<Event>,
+    wake: Arc<dyn Fn() + Send + Sync>,
+    case: Option<Case>,
+    sim: Option<Simulation<f64>>,
+    generation: u64,
+    designs: u64,
+    running: bool,
+    step_once: bool,
+    frames: Vec<Arc<Frame>>,
+    history: Vec<LoadRow>,
+    failed: Option<String>,
+    started: Instant,
+    last_step_seconds: f64,
+}
+
+impl Solver {
+    fn new(
+        slot: Arc<Mutex<Option<Arc<Snapshot>>>>,
+        events: SyncSender<Event>,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> Self {
+        Self {
+            slot,
+            events,
+            wake,
+            case: None,
+            sim: None,
+            generation: 0,
+            designs: 0,
+            running: true,
+            step_once: false,
+            frames: Vec::new(),
+            history: Vec::new(),
+            failed: None,
+            started: Instant::now(),
+            last_step_seconds: 0.0,
+        }
+    }
+
+    fn run(mut self, case: Case, rx: Receiver<Command>) {
+        self.restart(Some(case));
+        loop {
+            let busy = (self.running || self.step_once) && self.sim.as_ref().is_some_and(|s| !s.is_done());
+            // Idle: block for the next command (with a timeout, so a vanished UI is noticed).
+            let first = if busy {
+                match rx.try_recv() {
+                    Ok(c) => Some(c),
+                    Err(TryRecvError::Empty) => None,
+                    Err(TryRecvError::Disconnected) => return,
+                }
+            } else {
+                match rx.recv_timeout(Duration::from_millis(500)) {
+                    Ok(c) => Some(c),
+                    Err(RecvTimeoutError::Timeout) => None,
+                    Err(RecvTimeoutError::Disconnected) => return,
+                }
+            };
+            let mut new_case = None;
+            let mut reset = false;
+            for cmd in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+                match cmd {
+                    Command::SetCase(c) => new_case = Some(*c),
+                    Command::Run => {
+                        self.running = true;
+                        self.step_once = false;
+                    }
+                    Command::Pause => {
+                        self.running = false;
+                        self.step_once = false;
+                    }
+                    Command::Step => {
+                        self.running = false;
+                        self.step_once = true;
+                    }
+                    Command::Reset => reset = true,
+                    Command::Shutdown => return,
+                }
+            }
+            if new_case.is_some() || reset {
+                self.restart(new_case);
+            } else if first_state_change(&self) {
+                self.publish();
+            }
+            if (self.running || self.step_once) && self.sim.as_ref().is_some_and(|s| !s.is_done()) {
+                self.step_once = false;
+                self.advance();
+            }
+        }
+    }
+
+    /// Start the design from step 0 (`Some`: a new design; `None`: the current one).
+    fn restart(&mut self, case: Option<Case>) {
+        if let Some(c) = case {
+            self.designs += 1;
+            self.case = Some(c);
+        }
+        self.generation += 1;
+        self.frames.clear();
+        self.history.clear();
+        self.failed = None;
+        self.sim = None;
+        self.started = Instant::now();
+        let Some(case) = &self.case else { return };
+        match case.resolve() {
+            Ok(params) => {
+                let sim = Simulation::new(params);
+                self.record(&sim);
+                self.sim = Some(sim);
+            }
+            Err(e) => self.fail(e.to_string()),
+        }
+        self.publish();
+    }
+
+    fn advance(&mut self) {
+        let Some(sim) = self.sim.as_mut() else { return };
+        let t0 = Instant::now();
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| sim.advance().map(|_| ())));
+        self.last_step_seconds = t0.elapsed().as_secs_f64();
+        match result {
+            Ok(Ok(())) => {
+                let Some(sim) = self.sim.take() else { return };
+                self.record(&sim);
+                let done = sim.is_done();
+                let means = sim.means();
+                self.sim = Some(sim);
+                if done {
+                    let seconds = self.started.elapsed().as_secs_f64();
+                    let _ = self.events.send(Event::Finished { generation: self.generation, means, seconds });
+                }
+            }
+            Ok(Err(e)) => self.fail(format!("simulation failed: {e}")),
+            Err(panic) => {
+                let what = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_else(|| "unknown panic".into());
+                self.fail(format!("the solver stopped unexpectedly: {what}"));
+            }
+        }
+        self.publish();
+    }
+
+    fn record(&mut self, sim: &Simulation<f64>) {
+        let period = sim.params().period_s();
+        self.frames.push(Arc::new(Frame::capture(sim)));
+        if let Some(l) = sim.history().last() {
+            self.history.push(LoadRow {
+                t_over_t: l.t_s / period,
+                flap_deg: l.flap_rad.to_degrees(),
+                cl: l.cl,
+                ct: l.ct,
+                cp: l.cp,
+            });
+        }
+    }
+
+    fn fail(&mut self, message: String) {
+        self.failed = Some(message.clone());
+        self.sim = None;
+        let _ = self.events.send(Event::Failed { generation: self.generation, message });
+    }
+
+    fn state(&self) -> RunState {
+        match (&self.failed, &self.sim) {
+            (Some(_), _) => RunState::Failed,
+            (None, Some(s)) if s.is_done() => RunState::Done,
+            _ if self.running => RunState::Running,
+            _ => RunState::Paused,
+        }
+    }
+
+    fn publish(&self) {
+        let (total_steps, steps_per_period, average_from, means, wake_length_m) = match &self.sim {
+            Some(s) => {
+                let p = s.params();
+                let t = &p.time;
+                let length = p.motion.speed_m_s * p.dt_s() * t.steps as f64;
+                (t.steps, t.steps_per_period, t.average_from, s.is_done().then(|| s.means()), length)
+            }
+            None => (0, 1, 0, None, 0.0),
+        };
+        let snap = Snapshot {
+            generation: self.generation,
+            designs_received: self.designs,
+            state: self.state(),
+            total_steps,
+            steps_per_period,
+            average_from,
+            frames: self.frames.clone(),
+            history: self.history.clone(),
+            means,
+            error: self.failed.clone(),
+            last_step_seconds: self.last_step_seconds,
+            wake_length_m,
+        };
+        match self.slot.lock() {
+            Ok(mut s) => *s = Some(Arc::new(snap)),
+            Err(p) => *p.into_inner() = Some(Arc::new(snap)),
+        }
+        (self.wake)();
+    }
+}
+
+/// Whether the published state is stale (a Run/Pause changed it).
+fn first_state_change(s: &Solver) -> bool {
+    s.slot.lock().ok().and_then(|g| g.as_ref().map(|snap| snap.state != s.state())).unwrap_or(true)
+}

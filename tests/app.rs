@@ -1,0 +1,101 @@
+#![allow(clippy::expect_used)]
+//! The whole window (panels, worker, 3D view) driven headless by egui_kittest on a
+//! software wgpu adapter.
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use flapwing::app::{App, Options};
+use flapwing::case::Case;
+use flapwing::worker::RunState;
+use std::time::{Duration, Instant};
+
+fn coarse() -> Case {
+    let text = "[wing]\naspect_ratio = 6.0\n[mesh]\nchordwise = 2\nspanwise = 4\n[flight]\nreduced_frequency = 0.75\n\
+                root_pitch_deg = 5.0\n[flapping]\namplitude_deg = 15.0\n[time]\nsteps_per_period = 12\nperiods = 1.5\n";
+    Case::from_toml_str(text, "coarse", &[]).expect("case")
+}
+
+fn harness() -> Harness<'static, App> {
+    Harness::builder()
+        .with_size(egui::Vec2::new(1000.0, 700.0))
+        .wgpu()
+        .build_eframe(|cc| App::new(cc, coarse(), "coarse.toml", Options::default()).expect("app"))
+}
+
+/// Step the UI until `pred` holds (the worker runs on its own thread).
+fn until(h: &mut Harness<'static, App>, what: &str, pred: impl Fn(&App) -> bool) {
+    let end = Instant::now() + Duration::from_secs(60);
+    while !pred(h.state()) {
+        assert!(
+            Instant::now() < end,
+            "timed out waiting for: {what}; at {:?}",
+            h.state().snapshot().map(|s| (s.generation, s.designs_received, s.state, s.step(), s.error.clone()))
+        );
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn state(app: &App) -> Option<RunState> {
+    app.snapshot().map(|s| s.state)
+}
+
+#[test]
+fn the_window_runs_the_case_and_shows_the_means() {
+    let mut h = harness();
+    until(&mut h, "the run to finish", |a| state(a) == Some(RunState::Done));
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("cycle means: CL").is_some(), "the means are shown");
+    let snap = h.state().snapshot().expect("snapshot");
+    assert_eq!(snap.designs_received, 1, "opening the window sends no design of its own");
+    let img = h.render().expect("render");
+    assert_eq!(img.dimensions(), (1000, 700));
+}
+
+#[test]
+fn pause_reaches_the_worker_and_run_resumes() {
+    let mut h = harness();
+    let mut case = coarse();
+    case.time.periods = 30.0; // long enough to pause mid-run
+    h.state_mut().set_case(case);
+    until(&mut h, "the long run to start", |a| a.snapshot().is_some_and(|s| s.generation == 2 && s.step() > 2));
+    h.get_by_label("Pause").click();
+    until(&mut h, "the worker to pause", |a| state(a) == Some(RunState::Paused));
+    let at = h.state().snapshot().expect("snap").step();
+    h.get_by_label("Run").click();
+    until(&mut h, "the worker to resume", |a| a.snapshot().is_some_and(|s| s.step() > at));
+}
+
+#[test]
+fn a_parameter_edit_in_the_window_starts_a_new_run() {
+    let mut h = harness();
+    until(&mut h, "the first run", |a| state(a) == Some(RunState::Done));
+    let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("reduced frequency field");
+    field.set_value_accesskit(0.4);
+    until(&mut h, "a new run of the edited design", |a| {
+        a.snapshot().is_some_and(|s| s.generation == 2 && s.designs_received == 2)
+    });
+    assert_eq!(h.state().ui_state().case.flight.reduced_frequency, 0.4);
+}
+
+#[test]
+fn a_solver_failure_is_shown_and_the_window_and_design_live_on() {
+    let mut h = harness();
+    until(&mut h, "the first run", |a| state(a) == Some(RunState::Done));
+    let mut bad = coarse();
+    bad.flight.speed_m_s = 1e200; // valid input, non-finite loads at step 1
+    h.state_mut().set_case(bad.clone());
+    until(&mut h, "the failure", |a| state(a) == Some(RunState::Failed));
+    for _ in 0..3 {
+        h.step();
+    }
+    let error = h.state().ui_state().error.clone().expect("an error is shown");
+    assert!(error.contains("non-finite"), "{error}");
+    assert!(h.query_by_label_contains("non-finite").is_some(), "the message is on screen");
+    assert_eq!(h.state().ui_state().case, bad, "the design is kept for the user to fix");
+    // The window still works: a good design runs.
+    h.state_mut().set_case(coarse());
+    until(&mut h, "a good run after the failure", |a| state(a) == Some(RunState::Done));
+}

@@ -1,0 +1,176 @@
+#![allow(clippy::expect_used)]
+//! The scene shader, the offscreen renderer and `flapwing render`.
+//!
+//! Image tolerances live in one place ([`GOLDEN`]): software rasterizers (llvmpipe,
+//! lavapipe) and versions differ in edge pixels and rounding, not in what is drawn.
+
+use flapwing::case::Case;
+use flapwing::core::solver::Simulation;
+use flapwing::render::{Camera, Renderer, SHADER, Target, headless_device};
+use flapwing::scene::{Frame, Mesh, Scales};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Golden-image tolerances: a channel may differ by `channel` (0–255) and up to
+/// `fraction` of the pixels may exceed that (antialiasing-free edges move by a pixel
+/// between rasterizers); the mean absolute difference stays under `mean`.
+struct Tolerance {
+    channel: u8,
+    fraction: f64,
+    mean: f64,
+}
+const GOLDEN: Tolerance = Tolerance { channel: 24, fraction: 0.02, mean: 2.0 };
+
+#[test]
+fn scene_shader_validates_with_naga() {
+    let module = naga::front::wgsl::parse_str(SHADER).expect("WGSL parses");
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+        .validate(&module)
+        .expect("shader validates");
+    let entry: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(entry, ["vs_main", "fs_main"]);
+}
+
+fn coarse() -> Case {
+    let text = "[wing]\naspect_ratio = 6.0\n[mesh]\nchordwise = 3\nspanwise = 6\n[flight]\nreduced_frequency = 0.75\n\
+                root_pitch_deg = 5.0\n[flapping]\namplitude_deg = 15.0\n[time]\nsteps_per_period = 16\nperiods = 1.25\n";
+    Case::from_toml_str(text, "coarse", &[]).expect("case")
+}
+
+/// The last frame of the coarse case.
+fn last_frame() -> Frame {
+    let mut sim = Simulation::new(coarse().resolve().expect("resolve"));
+    sim.run().expect("run");
+    Frame::capture(&sim)
+}
+
+fn draw(frame: &Frame, size: (u32, u32)) -> image::RgbaImage {
+    let (device, queue, _) = headless_device().expect("an adapter (install mesa-vulkan-drivers)");
+    let mut r = Renderer::new(&device);
+    let target = Target::new(&device, size);
+    r.upload(&device, &queue, &Mesh::build(frame, Scales::of([frame])));
+    let mut enc = device.create_command_encoder(&Default::default());
+    r.render(&queue, &mut enc, &target, &Camera::fit(frame, 0.0));
+    queue.submit([enc.finish()]);
+    target.read_rgba(&device, &queue).expect("readback")
+}
+
+/// Pixels that are not the background.
+fn coverage(img: &image::RgbaImage) -> f64 {
+    let bg = flapwing::render::BACKGROUND.map(|c| (c * 255.0).round() as i32);
+    let n = img.pixels().filter(|p| (0..3).any(|k| (p.0[k] as i32 - bg[k]).abs() > 6)).count();
+    n as f64 / (img.width() * img.height()) as f64
+}
+
+/// Pixels strongly red or blue: the colour map at work (a lifting wing and its wake).
+fn coloured(img: &image::RgbaImage) -> (usize, usize) {
+    let red = img.pixels().filter(|p| p.0[0] as i32 - p.0[2] as i32 > 60).count();
+    let blue = img.pixels().filter(|p| p.0[2] as i32 - p.0[0] as i32 > 60).count();
+    (red, blue)
+}
+
+#[test]
+fn the_scene_draws_wing_wake_grid_in_colour() {
+    let img = draw(&last_frame(), (320, 200));
+    assert_eq!(img.dimensions(), (320, 200));
+    let c = coverage(&img);
+    assert!(c > 0.05 && c < 0.9, "covered fraction {c}");
+    let (red, blue) = coloured(&img);
+    assert!(red > 50 && blue > 50, "red {red}, blue {blue} pixels");
+}
+
+fn golden_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
+}
+
+/// Compare with a stored image; `FLAPWING_BLESS=1` rewrites it (then look at it).
+fn check_golden(img: &image::RgbaImage, name: &str) {
+    let path = golden_path(name);
+    if std::env::var_os("FLAPWING_BLESS").is_some() {
+        std::fs::create_dir_all(path.parent().expect("dir")).expect("mkdir");
+        img.save(&path).expect("bless");
+    }
+    let want = image::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (FLAPWING_BLESS=1 writes it)", path.display()))
+        .to_rgba8();
+    assert_eq!(want.dimensions(), img.dimensions());
+    let (mut over, mut sum) = (0usize, 0f64);
+    for (a, b) in want.pixels().zip(img.pixels()) {
+        let d = (0..3).map(|k| (a.0[k] as i32 - b.0[k] as i32).unsigned_abs()).max().unwrap_or(0);
+        sum += d as f64;
+        if d > GOLDEN.channel as u32 {
+            over += 1;
+        }
+    }
+    let n = (img.width() * img.height()) as f64;
+    let (frac, mean) = (over as f64 / n, sum / n);
+    assert!(frac <= GOLDEN.fraction && mean <= GOLDEN.mean, "{name}: {frac:.4} of pixels off, mean {mean:.2}");
+}
+
+#[test]
+fn golden_images_of_the_coarse_case() {
+    let frame = last_frame();
+    check_golden(&draw(&frame, (240, 160)), "coarse-last.png");
+    let mut first = Simulation::new(coarse().resolve().expect("resolve"));
+    for _ in 0..4 {
+        first.advance().expect("step");
+    }
+    check_golden(&draw(&Frame::capture(&first), (240, 160)), "coarse-step4.png");
+}
+
+fn flapwing(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flapwing")).args(args).output().expect("run flapwing")
+}
+
+#[test]
+fn render_cli_writes_frames_and_a_manifest() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let case = dir.path().join("coarse.toml");
+    std::fs::write(&case, coarse().to_toml_string()).expect("write case");
+    let out = dir.path().join("frames");
+    let o = flapwing(&[
+        "render",
+        case.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--size",
+        "200x120",
+        "--every",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("json");
+    let frames = manifest["frames"].as_array().expect("frames");
+    // Steps 0, 4, 8, 12, 16, 20.
+    assert_eq!(frames.len(), 6);
+    assert_eq!(manifest["size"], serde_json::json!([200, 120]));
+    assert_eq!(manifest["case"]["mesh"]["chordwise"], 3);
+    let imgs: Vec<image::RgbaImage> = frames
+        .iter()
+        .map(|f| image::open(out.join(f["file"].as_str().expect("file"))).expect("png").to_rgba8())
+        .collect();
+    for img in &imgs {
+        assert_eq!(img.dimensions(), (200, 120));
+        assert!(coverage(img) > 0.02, "not blank");
+    }
+    assert_ne!(imgs[1], imgs[5], "frames change as the wake grows");
+    let wakes: Vec<u64> = frames.iter().map(|f| f["wake_panels"].as_u64().expect("n")).collect();
+    assert!(wakes.windows(2).all(|w| w[1] > w[0]), "{wakes:?}");
+}
+
+#[test]
+fn render_cli_rejects_bad_options_with_one_line() {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");
+    for (args, needle) in [
+        (vec!["render", case, "--size", "12by4"], "--size"),
+        (vec!["render", case, "--camera", "1,2"], "--camera"),
+        (vec!["render", case, "--every", "0"], "--every"),
+        (vec!["render", "nope.toml"], "nope.toml"),
+    ] {
+        let o = flapwing(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle) && err.lines().count() == 1, "{args:?}: {err}");
+    }
+}

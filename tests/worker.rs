@@ -1,0 +1,106 @@
+#![allow(clippy::expect_used)]
+//! The solver thread: coalescing, pause/step, failures that leave it alive.
+
+use flapwing::case::Case;
+use flapwing::core::solver::Simulation;
+use flapwing::worker::{Command, Event, RunState, Worker};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+/// A coarse flapping case (2x4 panels, 12 steps): fast, but every stage runs.
+fn coarse(k: f64) -> Case {
+    let text = format!(
+        "[wing]\naspect_ratio = 6.0\n[mesh]\nchordwise = 2\nspanwise = 4\n[flight]\nreduced_frequency = {k}\nroot_pitch_deg = 5.0\n\
+         [flapping]\namplitude_deg = 15.0\n[time]\nsteps_per_period = 12\nperiods = 1.5\n"
+    );
+    Case::from_toml_str(&text, "coarse", &[]).expect("coarse case")
+}
+
+const LONG: Duration = Duration::from_secs(60);
+
+#[test]
+fn runs_to_the_end_and_matches_a_direct_run() {
+    let wakes = Arc::new(AtomicUsize::new(0));
+    let w = Arc::clone(&wakes);
+    let worker = Worker::spawn(
+        coarse(0.5),
+        Arc::new(move || {
+            w.fetch_add(1, Ordering::Relaxed);
+        }),
+    )
+    .expect("spawn");
+    let snap = worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+    let mut sim = Simulation::new(coarse(0.5).resolve().expect("resolve"));
+    let direct = sim.run().expect("run");
+    let means = snap.means.expect("means");
+    // The worker runs the same code in the same order: equal to the last bit.
+    assert_eq!(means, direct);
+    assert_eq!(snap.frames.len(), 19);
+    assert_eq!(snap.history.len(), 19);
+    assert!(wakes.load(Ordering::Relaxed) >= 19, "the UI is woken after every step");
+    let events = worker.events();
+    assert!(matches!(events.as_slice(), [Event::Finished { generation: 1, .. }]), "{events:?}");
+}
+
+#[test]
+fn a_burst_of_designs_is_coalesced_and_the_last_one_runs() {
+    let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");
+    for i in 0..40 {
+        worker.send(Command::SetCase(Box::new(coarse(0.3 + 0.01 * i as f64)))).expect("send");
+    }
+    let last = coarse(0.3 + 0.01 * 39.0);
+    let snap = worker.wait_for(LONG, |s| s.state == RunState::Done && s.designs_received > 1).expect("done");
+    // 41 designs were sent (the first included); the worker drains the queue between
+    // steps, so it runs far fewer than that.
+    assert!(snap.designs_received < 41, "designs run: {}", snap.designs_received);
+    let direct = Simulation::new(last.resolve().expect("resolve")).run().expect("run");
+    let snap =
+        worker.wait_for(LONG, |s| s.state == RunState::Done && s.means == Some(direct)).expect("last design ran");
+    assert_eq!(snap.means, Some(direct));
+}
+
+#[test]
+fn pause_and_step_advance_one_step_at_a_time() {
+    let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Pause).expect("send");
+    let paused = worker.wait_for(LONG, |s| s.state == RunState::Paused).expect("paused");
+    std::thread::sleep(Duration::from_millis(100));
+    let still = worker.latest().expect("snapshot");
+    assert_eq!(still.step(), paused.step(), "no step while paused");
+    worker.send(Command::Step).expect("send");
+    let stepped = worker.wait_for(LONG, |s| s.step() == paused.step() + 1).expect("stepped");
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(worker.latest().expect("snapshot").step(), stepped.step(), "one step per Step");
+    worker.send(Command::Run).expect("send");
+    worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+}
+
+#[test]
+fn a_failing_design_reports_and_the_worker_lives_on() {
+    let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");
+    worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+    // A flight speed of 1e200 m/s passes validation (positive, finite) but its
+    // dynamic pressure overflows: the first step's loads are not finite.
+    let mut bad = coarse(0.5);
+    bad.flight.speed_m_s = 1e200;
+    worker.send(Command::SetCase(Box::new(bad))).expect("send");
+    let failed = worker.wait_for(LONG, |s| s.state == RunState::Failed).expect("failed");
+    assert!(failed.error.as_deref().is_some_and(|e| e.contains("non-finite")), "{:?}", failed.error);
+    let events = worker.events();
+    assert!(events.iter().any(|e| matches!(e, Event::Failed { generation: 2, .. })), "{events:?}");
+    worker.send(Command::SetCase(Box::new(coarse(0.4)))).expect("send");
+    let ok = worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation == 3).expect("alive");
+    assert!(ok.error.is_none());
+}
+
+#[test]
+fn dropping_the_handle_joins_the_thread_mid_run() {
+    let mut case = coarse(0.5);
+    case.time.periods = 20.0; // long enough to be mid-run when dropped
+    let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
+    worker.wait_for(LONG, |s| s.step() >= 3).expect("running");
+    let t = std::time::Instant::now();
+    drop(worker);
+    assert!(t.elapsed() < Duration::from_secs(10), "joined within a step or so");
+}

@@ -333,6 +333,7 @@ impl App {
                 m.scene_seconds.push(t0.elapsed().as_secs_f64());
             }
         }
+        self.drawn_panels = frame.wake_panels();
         ui.painter().image(
             gpu.texture,
             rect,

@@ -73,6 +73,21 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a table of the paper (row 1 simulated, rows 2–6 optimized, each warm-started
+    /// from the optima before it) and write table.csv and table.md beside the paper's.
+    Study {
+        /// `table2` (k = 0.1) or `table3` (k = 0.75).
+        table: String,
+        /// Most simulations per row.
+        #[arg(long, default_value_t = 60)]
+        max_iter: u32,
+        /// Rows to run, in order.
+        #[arg(long, default_value = "1,2,3,4,5,6")]
+        rows: String,
+        /// Output folder (default: a fresh runs/<table>-study-NNN).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Validate a case and print its resolved parameters.
     Check {
         /// The case file (TOML).
@@ -137,6 +152,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Simulate { case, set, out, force }) => simulate(&case, &set, out, force),
         Some(Command::Check { case, set }) => check(&case, &set),
+        Some(Command::Study { table, max_iter, rows, out }) => study(&table, max_iter, &rows, out),
         Some(Command::Optimize { case, set, warm_start, max_iter, out }) => {
             optimize(&case, &set, warm_start.as_deref(), max_iter, out)
         }
@@ -294,116 +310,54 @@ fn gradient(
 }
 
 fn optimize(path: &Path, set: &[String], warm: Option<&Path>, max_iter: u32, out: Option<PathBuf>) -> Result<()> {
-    use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize};
     let case = Case::load(path, set)?;
-    let problem = Problem::new(case.resolve()?).with_context(|| format!("{}", path.display()))?;
-    let mut x0 = problem.start();
-    if let Some(w) = warm {
-        let start = Problem::new(Case::load(w, &[])?.resolve()?).with_context(|| format!("{}", w.display()))?;
-        for (k, v) in problem.variables.iter().enumerate() {
-            let found = start.variables.iter().find(|s| s.name == v.name);
-            x0[k] = found.map_or(x0[k], |s| s.value).clamp(problem.lower[k], problem.upper[k]);
-        }
-    }
+    let warm = warm.map(|w| Case::load(w, &[])).transpose()?;
     let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
-    let b = problem.baseline;
-    eprintln!("baseline: eta {:.4}, CL {:.4}, CT {:.4}, CP {:.4}", b.efficiency, b.cl, b.ct, b.cp);
-    let started = Instant::now();
-    let mut count = 0;
-    let outcome = optimize(&problem, &x0, max_iter, &mut |e| {
-        count += 1;
-        eprintln!(
-            "[{count:>3}/{max_iter}] eta {:.4}  CL {:.4}  CT {:.4}  violation {:.2e}  ({:.1} s)",
-            e.efficiency(),
-            e.g.cl.0,
-            e.g.ct.0,
-            e.violation,
-            started.elapsed().as_secs_f64()
-        );
-    });
-    let seconds = started.elapsed().as_secs_f64();
-    if outcome.history.is_empty() {
-        bail!("{}: the start point cannot be simulated", path.display());
-    }
-    let feasible = outcome.best.is_some();
-    let pick = outcome.best.unwrap_or_else(|| {
-        (0..outcome.history.len())
-            .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
-            .unwrap_or(0)
-    });
-    let best = &outcome.history[pick];
-    // The optimum as a case file: the resolved case with the variables overridden.
-    let mut sets = Vec::new();
-    for (k, v) in problem.variables.iter().enumerate() {
-        match v.name.split_once("[") {
-            None => sets.push(format!("morphing.{}={}", v.name, best.x[k])),
-            Some((base, _)) => {
-                let key = format!("morphing.{base}");
-                let knots: Vec<String> = problem
-                    .variables
-                    .iter()
-                    .zip(&best.x)
-                    .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
-                    .map(|(_, x)| x.to_string())
-                    .collect();
-                let s = format!("{key}=[{}]", knots.join(", "));
-                if !sets.contains(&s) {
-                    sets.push(s);
-                }
-            }
-        }
-    }
-    let optimum = Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?;
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        output::write_atomic(&dir.join(name), bytes)
-            .with_context(|| format!("{}: cannot write", dir.join(name).display()))
-    };
-    write("optimum.toml", optimum.to_toml_string().as_bytes())?;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut header = ["iteration", "efficiency", "CL", "CT", "CP", "max_violation"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect::<Vec<_>>();
-    header.extend(problem.variables.iter().map(|v| v.name.clone()));
-    w.write_record(&header)?;
-    for (i, e) in outcome.history.iter().enumerate() {
-        let mut row = vec![(i + 1).to_string()];
-        row.extend([e.efficiency(), e.g.cl.0, e.g.ct.0, e.g.cp.0, e.violation].iter().map(|x| format!("{x:.9e}")));
-        row.extend(e.x.iter().map(|x| format!("{x:.9e}")));
-        w.write_record(&row)?;
-    }
-    write("iterations.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
-    let vars: serde_json::Map<String, serde_json::Value> =
-        problem.variables.iter().zip(&best.x).map(|(v, x)| (v.name.clone(), serde_json::json!(x))).collect();
-    let summary = serde_json::json!({
-        "case": path.display().to_string(),
-        "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
-        "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
-        "iterations": outcome.history.len(), "seconds": seconds, "status": outcome.status,
-        "design_variables": vars,
-        "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
-    });
-    write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    if !feasible {
-        eprintln!(
-            "warning: no feasible design found; wrote the least-violating one (violation {:.2e})",
-            best.violation
-        );
+    let o = flapwing::study::optimize_case(path, &case, warm.as_ref(), max_iter, &dir)?;
+    if !o.feasible {
+        eprintln!("warning: no feasible design found; wrote the least-violating one");
     }
     println!(
         "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} simulations, {:.1} s, {}) -> {}",
         path.display(),
-        best.efficiency(),
-        b.efficiency,
-        best.g.cl.0,
-        best.g.ct.0,
-        if feasible { "feasible" } else { "INFEASIBLE" },
-        outcome.history.len(),
-        seconds,
-        outcome.status,
+        o.efficiency,
+        o.baseline[0],
+        o.cl,
+        o.ct,
+        if o.feasible { "feasible" } else { "INFEASIBLE" },
+        o.simulations,
+        o.seconds,
+        o.status,
         dir.display()
     );
+    Ok(())
+}
+
+fn study(table: &str, max_iter: u32, rows: &str, out: Option<PathBuf>) -> Result<()> {
+    let t = match table {
+        "table2" => 2,
+        "table3" => 3,
+        _ => bail!("study {table:?}: expected table2 or table3"),
+    };
+    let rows: Vec<usize> = rows
+        .split(',')
+        .map(|r| r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {rows:?}: expected row numbers like 1,2,3")))
+        .collect::<Result<_>>()?;
+    let dir = out.unwrap_or_else(|| output::fresh_run_dir(Path::new(table), "-study"));
+    let done = flapwing::study::study(t, max_iter, &rows, &dir)?;
+    for r in &done {
+        println!(
+            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} simulations, {:.1} s",
+            r.row,
+            r.efficiency,
+            r.baseline,
+            r.paper,
+            if r.feasible { "feasible" } else { "INFEASIBLE" },
+            r.simulations,
+            r.seconds
+        );
+    }
+    println!("-> {}/table.md", dir.display());
     Ok(())
 }
 
@@ -439,7 +393,69 @@ fn write_modal(params: &flapwing::core::params::Params<f64>, dir: &Path) -> Resu
         ])?;
     }
     output::write_atomic(&dir.join("step_sensitivity.csv"), &w.into_inner().map_err(|e| e.into_error())?)?;
-    Ok(())
+    sensitivity_figures(params, &s, dir)
+}
+
+/// Figs 10–12 as PNG: dG/dθ1 per step (the dual-number curve, central differences at
+/// every 4th step over it) and dC_L(i)/dθ1(j) for i in the middle and at the end.
+fn sensitivity_figures(
+    params: &flapwing::core::params::Params<f64>,
+    s: &flapwing::core::sensitivity::ModalSensitivity,
+    dir: &Path,
+) -> Result<()> {
+    use flapwing::plot::{Panel, Series, figure};
+    use rayon::prelude::*;
+    let spp = params.time.steps_per_period as f64;
+    let from = params.time.average_from as f64;
+    let x = |j: usize| (j as f64 - from) / spp;
+    // Central differences in θ1 at step j alone (h = 1e-4 rad): two runs per point.
+    let h = 1e-4;
+    let fd_steps: Vec<usize> = s.steps.iter().copied().filter(|j| j % 4 == 0).collect();
+    let fd: Vec<(usize, [f64; 4])> = fd_steps
+        .par_iter()
+        .map(|&j| {
+            let run = |d: f64| {
+                Simulation::with_offset(params.clone(), (j, [d, 0.0, 0.0, 0.0]))
+                    .run()
+                    .map(|m| [m.cl, m.ct, m.cp, m.efficiency])
+            };
+            let (p, m) = (run(h)?, run(-h)?);
+            Ok((j, std::array::from_fn(|k| (p[k] - m[k]) / (2.0 * h))))
+        })
+        .collect::<Result<_, flapwing::core::solver::SolveError>>()?;
+    let names = ["C_L", "C_T", "C_P", "efficiency"];
+    let panels: Vec<Panel> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| Panel {
+            title: format!("d{n}/d theta1 at each step (per rad)"),
+            x_label: "t/T in the averaged cycle".into(),
+            y_label: format!("d{n}/d theta1"),
+            series: vec![
+                Series::line(
+                    "analytical (dual numbers)",
+                    s.steps.iter().zip(&s.d[0]).map(|(&j, d)| (x(j), d[k])).collect(),
+                ),
+                Series::markers("central difference", fd.iter().map(|(j, d)| (x(*j), d[k])).collect()),
+            ],
+        })
+        .collect();
+    figure(&dir.join("modal_sensitivity.png"), &panels, 2, (640, 400))?;
+    let steps = params.time.steps;
+    let mid = (params.time.average_from + steps) / 2;
+    let panels: Vec<Panel> = [mid, steps]
+        .iter()
+        .map(|&i| Panel {
+            title: format!("dC_L(step {i}) / d theta1(step j)"),
+            x_label: "step j".into(),
+            y_label: "per rad".into(),
+            series: vec![Series::line(
+                format!("i = {i}"),
+                s.steps.iter().zip(&s.dcl_step[0]).map(|(&j, row)| (j as f64, row[i])).collect(),
+            )],
+        })
+        .collect();
+    figure(&dir.join("step_sensitivity.png"), &panels, 2, (640, 400))
 }
 
 fn check(path: &Path, set: &[String]) -> Result<()> {

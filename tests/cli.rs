@@ -193,3 +193,38 @@ fn optimize_writes_a_runnable_optimum() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no design variable"));
 }
+
+#[test]
+fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("study");
+    let o = flapwing(
+        &["study", "table3", "--rows", "1,2,4", "--max-iter", "3", "--out", out.to_str().expect("utf-8")],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 4, "header + rows 1, 2, 4: {table}");
+    assert!(rows[0].starts_with("row,variables,paper_efficiency,paper_gain,baseline_efficiency,efficiency,gain"));
+    // Paper Table 3 η: 0.249 (row 1), 0.522 (rows 2 and 4).
+    assert!(
+        rows[1].starts_with("1,0,0.249,") && rows[2].starts_with("2,2,0.522,") && rows[3].starts_with("4,4,0.522,")
+    );
+    let md = std::fs::read_to_string(out.join("table.md")).expect("table.md");
+    assert!(md.contains("| paper η |") && md.lines().filter(|l| l.starts_with("| ")).count() == 4, "{md}");
+    // Row 4 starts from row 2's optimum twist (and row 4's own bend).
+    let optimum2 = std::fs::read_to_string(out.join("row2/optimum.toml")).expect("row 2 optimum");
+    let twist: toml::Table = toml::from_str(&optimum2).expect("toml");
+    let amp2 = twist["morphing"]["twist1"]["amplitude_deg"].as_float().expect("amplitude");
+    let it4 = std::fs::read_to_string(out.join("row4/iterations.csv")).expect("row 4 iterations");
+    let mut r = csv::Reader::from_reader(it4.as_bytes());
+    let header = r.headers().expect("header").clone();
+    let col = header.iter().position(|h| h == "twist1.amplitude_deg").expect("column");
+    let first = r.records().next().expect("a row").expect("record");
+    let amp4: f64 = first[col].parse().expect("number");
+    assert!((amp4 - amp2).abs() < 1e-9 * amp2.abs().max(1.0), "row 4 started at {amp4}, row 2 ended at {amp2}");
+    let o = flapwing(&["study", "table9"], dir.path());
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("table2 or table3"));
+}

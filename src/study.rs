@@ -1,0 +1,468 @@
+//! `flapwing optimize` and `flapwing study`: run the optimizer on a case and write its
+//! folder; run a whole table of the paper, each row warm-started from the optima
+//! before it, and write the table beside the paper's.
+
+use crate::case::{BendCase, Case, TwistCase};
+use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize};
+use crate::core::params::Params;
+use crate::core::schedule::Schedule;
+use crate::core::solver::Simulation;
+use crate::output;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What one optimization ended with.
+#[derive(Clone, Debug)]
+pub struct Optimized {
+    /// The optimum as a complete case.
+    pub optimum: Case,
+    /// Efficiency, C_L, C_T, C_P at the optimum.
+    pub efficiency: f64,
+    /// Mean lift.
+    pub cl: f64,
+    /// Mean thrust.
+    pub ct: f64,
+    /// Mean power.
+    pub cp: f64,
+    /// The baseline's efficiency, C_L, C_T, C_P.
+    pub baseline: [f64; 4],
+    /// Whether the optimum satisfies every constraint.
+    pub feasible: bool,
+    /// Simulations (each with gradients).
+    pub simulations: usize,
+    /// Seconds.
+    pub seconds: f64,
+    /// NLopt's verdict.
+    pub status: String,
+    /// Variable names and values at the optimum.
+    pub variables: Vec<(String, f64)>,
+}
+
+/// Copy the schedules of `from` into `into` for every mode `into` schedules, converting
+/// a sinusoid into a spline's knots (sampled at t/T = k/n) where the kinds differ; a
+/// mode `from` does not schedule, or a spline where `into` wants a sinusoid, is left.
+pub fn carry_schedules(from: &Case, into: &mut Case) {
+    fn sample(amp: f64, phase_deg: f64, n: usize) -> Vec<f64> {
+        let tau = std::f64::consts::TAU;
+        (0..n).map(|k| amp * (tau * k as f64 / n as f64 + phase_deg.to_radians()).sin()).collect()
+    }
+    fn twist(f: &TwistCase, t: &mut TwistCase) {
+        match (&f.knots_deg, f.amplitude_deg, t.knots_deg.as_mut()) {
+            (Some(k), _, Some(tk)) if k.len() == tk.len() => tk.clone_from(k),
+            (None, Some(a), Some(tk)) => *tk = sample(a, f.phase_deg.unwrap_or(0.0), tk.len()),
+            (None, Some(a), None) if t.amplitude_deg.is_some() => {
+                t.amplitude_deg = Some(a);
+                t.phase_deg = f.phase_deg;
+            }
+            _ => {}
+        }
+    }
+    fn bend(f: &BendCase, t: &mut BendCase) {
+        match (&f.knots_chords, f.amplitude_chords, t.knots_chords.as_mut()) {
+            (Some(k), _, Some(tk)) if k.len() == tk.len() => tk.clone_from(k),
+            (None, Some(a), Some(tk)) => *tk = sample(a, f.phase_deg.unwrap_or(0.0), tk.len()),
+            (None, Some(a), None) if t.amplitude_chords.is_some() => {
+                t.amplitude_chords = Some(a);
+                t.phase_deg = f.phase_deg;
+            }
+            _ => {}
+        }
+    }
+    twist(&from.morphing.twist1, &mut into.morphing.twist1);
+    twist(&from.morphing.twist2, &mut into.morphing.twist2);
+    bend(&from.morphing.bend1, &mut into.morphing.bend1);
+    bend(&from.morphing.bend2, &mut into.morphing.bend2);
+}
+
+/// A progress bar on stderr when it is a terminal, hidden otherwise.
+pub fn progress(len: u64, what: &str) -> ProgressBar {
+    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed} {prefix}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
+/// start where it names the same variables) and write `optimum.toml`,
+/// `iterations.csv` and `summary.json` (last) into `dir`.
+pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u32, dir: &Path) -> Result<Optimized> {
+    let problem = Problem::new(case.resolve()?).with_context(|| format!("{}", path.display()))?;
+    let mut x0 = problem.start();
+    if let Some(w) = warm {
+        let start = Problem::new(w.resolve()?).context("the warm start")?;
+        for (k, v) in problem.variables.iter().enumerate() {
+            let found = start.variables.iter().find(|s| s.name == v.name);
+            x0[k] = found.map_or(x0[k], |s| s.value).clamp(problem.lower[k], problem.upper[k]);
+        }
+    }
+    let b = problem.baseline;
+    let started = Instant::now();
+    let bar = progress(
+        u64::from(max_iter),
+        &path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned()),
+    );
+    let mut best_eta = f64::NEG_INFINITY;
+    let outcome = optimize(&problem, &x0, max_iter, &mut |e| {
+        if e.violation <= CONSTRAINT_TOLERANCE {
+            best_eta = best_eta.max(e.efficiency());
+        }
+        bar.inc(1);
+        bar.set_prefix(format!(
+            "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
+            e.efficiency(),
+            best_eta,
+            b.efficiency,
+            e.violation
+        ));
+    });
+    bar.finish_and_clear();
+    let seconds = started.elapsed().as_secs_f64();
+    if outcome.history.is_empty() {
+        bail!("{}: the start point cannot be simulated", path.display());
+    }
+    let feasible = outcome.best.is_some();
+    let pick = outcome.best.unwrap_or_else(|| {
+        (0..outcome.history.len())
+            .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
+            .unwrap_or(0)
+    });
+    let best = &outcome.history[pick];
+    // The optimum as a case file: the resolved case with the variables overridden.
+    let mut sets = Vec::new();
+    for (k, v) in problem.variables.iter().enumerate() {
+        match v.name.split_once('[') {
+            None => sets.push(format!("morphing.{}={}", v.name, best.x[k])),
+            Some((base, _)) => {
+                let knots: Vec<String> = problem
+                    .variables
+                    .iter()
+                    .zip(&best.x)
+                    .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
+                    .map(|(_, x)| x.to_string())
+                    .collect();
+                let s = format!("morphing.{base}=[{}]", knots.join(", "));
+                if !sets.contains(&s) {
+                    sets.push(s);
+                }
+            }
+        }
+    }
+    let optimum = Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        output::write_atomic(&dir.join(name), bytes)
+            .with_context(|| format!("{}: cannot write", dir.join(name).display()))
+    };
+    write("optimum.toml", optimum.to_toml_string().as_bytes())?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = ["iteration", "efficiency", "CL", "CT", "CP", "max_violation"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>();
+    header.extend(problem.variables.iter().map(|v| v.name.clone()));
+    w.write_record(&header)?;
+    for (i, e) in outcome.history.iter().enumerate() {
+        let mut row = vec![(i + 1).to_string()];
+        row.extend([e.efficiency(), e.g.cl.0, e.g.ct.0, e.g.cp.0, e.violation].iter().map(|x| format!("{x:.9e}")));
+        row.extend(e.x.iter().map(|x| format!("{x:.9e}")));
+        w.write_record(&row)?;
+    }
+    write("iterations.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    let variables: Vec<(String, f64)> =
+        problem.variables.iter().zip(&best.x).map(|(v, x)| (v.name.clone(), *x)).collect();
+    let vars: serde_json::Map<String, serde_json::Value> =
+        variables.iter().map(|(n, x)| (n.clone(), serde_json::json!(x))).collect();
+    let summary = serde_json::json!({
+        "case": path.display().to_string(),
+        "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
+        "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
+        "iterations": outcome.history.len(), "seconds": seconds, "status": outcome.status,
+        "design_variables": vars,
+        "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
+    });
+    optimum_figures(&case.resolve()?, &optimum.resolve()?, dir)?;
+    write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    Ok(Optimized {
+        optimum,
+        efficiency: best.efficiency(),
+        cl: best.g.cl.0,
+        ct: best.g.ct.0,
+        cp: best.g.cp.0,
+        baseline: [b.efficiency, b.cl, b.ct, b.cp],
+        feasible,
+        simulations: outcome.history.len(),
+        seconds,
+        status: outcome.status,
+        variables,
+    })
+}
+
+/// The optimum's figures: `schedules.png`, each scheduled mode's coordinate against
+/// the flapping angle over the averaged cycle (the phase plots of Figs 13, 15, 16), and
+/// `loads.png`, C_L, C_T and C_P against the flapping angle for the baseline (no
+/// morphing) and the optimum (Figs 18, 19).
+fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Result<()> {
+    use crate::plot::{Panel, Series, figure};
+    let mut baseline = start.clone();
+    for m in [
+        &mut baseline.morphing.twist1,
+        &mut baseline.morphing.twist2,
+        &mut baseline.morphing.bend1,
+        &mut baseline.morphing.bend2,
+    ] {
+        m.schedule = Schedule::None;
+    }
+    let from = optimum.time.average_from;
+    let history = |p: &Params<f64>| -> Result<Vec<[f64; 4]>> {
+        let mut sim = Simulation::new(p.clone());
+        sim.run().context("simulating for the figures")?;
+        Ok(sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect())
+    };
+    let (b, o) = (history(&baseline)?, history(optimum)?);
+    let names = ["C_L", "C_T", "C_P"];
+    let panels: Vec<Panel> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| Panel {
+            title: format!("{n} against the flapping angle"),
+            x_label: "flapping angle (deg)".into(),
+            y_label: n.to_string(),
+            series: vec![
+                Series::line("baseline", b.iter().map(|r| (r[0], r[k + 1])).collect()),
+                Series::line("optimum", o.iter().map(|r| (r[0], r[k + 1])).collect()),
+            ],
+        })
+        .collect();
+    figure(&dir.join("loads.png"), &panels, 3, (520, 400))?;
+    let period = optimum.period_s();
+    let dt = optimum.dt_s();
+    let modes = [
+        ("twist1 (deg)", &optimum.morphing.twist1, 180.0 / std::f64::consts::PI),
+        ("twist2 (deg)", &optimum.morphing.twist2, 180.0 / std::f64::consts::PI),
+        ("bend1 (chords)", &optimum.morphing.bend1, 1.0 / optimum.wing.root_chord_m),
+        ("bend2 (chords)", &optimum.morphing.bend2, 1.0 / optimum.wing.root_chord_m),
+    ];
+    let panels: Vec<Panel> = modes
+        .iter()
+        .filter(|(_, m, _)| m.schedule != Schedule::None)
+        .map(|(name, m, unit)| Panel {
+            title: format!("optimum {name} against the flapping angle"),
+            x_label: "flapping angle (deg)".into(),
+            y_label: name.to_string(),
+            series: vec![Series::line(
+                "optimum",
+                (from..=optimum.time.steps)
+                    .map(|i| {
+                        let t = i as f64 * dt;
+                        let flap = crate::core::kinematics::Pose::at(&optimum.motion, t).flap_rad.to_degrees();
+                        (flap, m.schedule.value(t / period) * unit)
+                    })
+                    .collect(),
+            )],
+        })
+        .collect();
+    if !panels.is_empty() {
+        figure(&dir.join("schedules.png"), &panels, panels.len().min(2), (560, 420))?;
+    }
+    Ok(())
+}
+
+/// The paper's efficiencies, rows 1–6 (Table 2: k = 0.1; Table 3: k = 0.75).
+pub fn paper_efficiency(table: u8) -> Option<[f64; 6]> {
+    match table {
+        2 => Some([0.191, 0.191, 0.191, 0.213, 0.281, 0.440]),
+        3 => Some([0.249, 0.522, 0.249, 0.522, 0.627, 0.781]),
+        _ => None,
+    }
+}
+
+/// One row of a study.
+#[derive(Clone, Debug)]
+pub struct StudyRow {
+    /// 1–6.
+    pub row: usize,
+    /// The case's title.
+    pub title: String,
+    /// Design variables.
+    pub variables: usize,
+    /// The paper's η.
+    pub paper: f64,
+    /// Our baseline η.
+    pub baseline: f64,
+    /// Our η (row 1: the baseline's).
+    pub efficiency: f64,
+    /// Mean lift, thrust, power.
+    pub cl: f64,
+    /// Mean thrust.
+    pub ct: f64,
+    /// Mean power.
+    pub cp: f64,
+    /// Feasible (row 1: true).
+    pub feasible: bool,
+    /// Simulations.
+    pub simulations: usize,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+/// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
+/// from its case with the schedules of the earlier optima carried in (the latest
+/// optimum of each mode; sinusoids sampled into spline knots). Writes
+/// `DIR/rowN/…`, then `DIR/table.csv` and `DIR/table.md`.
+pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec<StudyRow>> {
+    let paper = paper_efficiency(table).with_context(|| format!("study table{table}: only table2 and table3 exist"))?;
+    let cases = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cases");
+    let mut done: Vec<StudyRow> = Vec::new();
+    let mut optima: Vec<Case> = Vec::new();
+    for &r in rows {
+        if !(1..=6).contains(&r) {
+            bail!("--rows: row {r} does not exist (1..=6)");
+        }
+        let path: PathBuf = cases.join(format!("table{table}-row{r}.toml"));
+        let mut case = Case::load(&path, &[])?;
+        let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
+        let row_dir = dir.join(format!("row{r}"));
+        let row = if r == 1 {
+            let started = Instant::now();
+            let mut sim = Simulation::new(case.resolve()?);
+            let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
+            StudyRow {
+                row: r,
+                title,
+                variables: 0,
+                paper: paper[0],
+                baseline: m.efficiency,
+                efficiency: m.efficiency,
+                cl: m.cl,
+                ct: m.ct,
+                cp: m.cp,
+                feasible: true,
+                simulations: 1,
+                seconds: started.elapsed().as_secs_f64(),
+            }
+        } else {
+            for o in &optima {
+                carry_schedules(o, &mut case);
+            }
+            eprintln!("{}: {}", path.display(), title);
+            let o = optimize_case(&path, &case, None, max_iter, &row_dir)?;
+            optima.push(o.optimum.clone());
+            StudyRow {
+                row: r,
+                title,
+                variables: o.variables.len(),
+                paper: paper[r - 1],
+                baseline: o.baseline[0],
+                efficiency: o.efficiency,
+                cl: o.cl,
+                ct: o.ct,
+                cp: o.cp,
+                feasible: o.feasible,
+                simulations: o.simulations,
+                seconds: o.seconds,
+            }
+        };
+        eprintln!(
+            "row {r}: eta {:.4} (paper {:.3}), {} simulations, {:.1} s",
+            row.efficiency, row.paper, row.simulations, row.seconds
+        );
+        done.push(row);
+        write_table(table, &done, dir)?;
+    }
+    Ok(done)
+}
+
+fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let paper_base = paper_efficiency(table).map_or(f64::NAN, |p| p[0]);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "row",
+        "variables",
+        "paper_efficiency",
+        "paper_gain",
+        "baseline_efficiency",
+        "efficiency",
+        "gain",
+        "CL",
+        "CT",
+        "CP",
+        "feasible",
+        "simulations",
+        "seconds",
+        "title",
+    ])?;
+    let mut md = format!(
+        "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
+         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | simulations | s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let (pg, g) = (r.paper - paper_base, r.efficiency - r.baseline);
+        w.write_record([
+            r.row.to_string(),
+            r.variables.to_string(),
+            format!("{:.3}", r.paper),
+            format!("{pg:.3}"),
+            format!("{:.4}", r.baseline),
+            format!("{:.4}", r.efficiency),
+            format!("{g:.4}"),
+            format!("{:.4}", r.cl),
+            format!("{:.4}", r.ct),
+            format!("{:.4}", r.cp),
+            r.feasible.to_string(),
+            r.simulations.to_string(),
+            format!("{:.1}", r.seconds),
+            r.title.clone(),
+        ])?;
+        md.push_str(&format!(
+            "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {:.1} |\n",
+            r.row,
+            r.variables,
+            r.paper,
+            pg,
+            r.baseline,
+            r.efficiency,
+            g,
+            r.cl,
+            r.ct,
+            r.cp,
+            if r.feasible { "yes" } else { "NO" },
+            r.simulations,
+            r.seconds
+        ));
+    }
+    output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)
+        .with_context(|| format!("{}: cannot write", dir.join("table.csv").display()))?;
+    output::write_atomic(&dir.join("table.md"), md.as_bytes())
+        .with_context(|| format!("{}: cannot write", dir.join("table.md").display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sinusoid_carries_into_spline_knots() {
+        let text = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.75\n[flapping]\namplitude_deg = 45.0\n\
+                    [morphing.twist1]\namplitude_deg = 40.0\nphase_deg = 90.0\n";
+        let from = Case::from_toml_str(text, "from", &[]).expect("case");
+        let mut into = Case::from_toml_str(text, "into", &["morphing.twist1={knots_deg=[0,0,0,0]}".into()]).expect("c");
+        into.morphing.bend1.knots_chords = Some(vec![0.1; 4]);
+        carry_schedules(&from, &mut into);
+        let k = into.morphing.twist1.knots_deg.expect("knots");
+        // 40 sin(2π k/4 + 90°) = 40 cos(π k/2): 40, 0, −40, 0.
+        for (got, want) in k.iter().zip([40.0, 0.0, -40.0, 0.0]) {
+            assert!((got - want).abs() < 1e-12, "{k:?}");
+        }
+        assert_eq!(into.morphing.bend1.knots_chords, Some(vec![0.1; 4]), "a mode `from` lacks is left");
+    }
+}

@@ -11,7 +11,7 @@ use crate::output;
 use crate::render::{Camera, Renderer, Target, headless_device};
 use crate::scene::{Frame, Mesh, Scales};
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -185,13 +185,5 @@ pub fn encode_png(img: &image::RgbaImage) -> Result<Vec<u8>> {
 }
 
 fn progress(show: bool, len: u64, what: &str) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len);
-    if let Ok(style) = ProgressStyle::with_template("{msg:>9} [{bar:40}] {pos}/{len} {elapsed} (eta {eta})") {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_message(what.to_string());
-    bar
+    if show { output::progress(len, what) } else { ProgressBar::hidden() }
 }

@@ -9,7 +9,6 @@ use crate::core::schedule::Schedule;
 use crate::core::solver::Simulation;
 use crate::output;
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -76,19 +75,6 @@ pub fn carry_schedules(from: &Case, into: &mut Case) {
     bend(&from.morphing.bend2, &mut into.morphing.bend2);
 }
 
-/// A progress bar on stderr when it is a terminal, hidden otherwise.
-pub fn progress(len: u64, what: &str) -> ProgressBar {
-    if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len);
-    if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed} {prefix}") {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_message(what.to_string());
-    bar
-}
-
 /// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
 /// start where it names the same variables) and write `optimum.toml`,
 /// `iterations.csv` and `summary.json` (last) into `dir`.
@@ -104,7 +90,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
     }
     let b = problem.baseline;
     let started = Instant::now();
-    let bar = progress(
+    let bar = output::progress(
         u64::from(max_iter),
         &path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned()),
     );

@@ -187,6 +187,7 @@ impl App {
                     Err(e) => self.st.error = Some(e.to_string()),
                 },
                 Action::Export(dir) => self.start_export(dir),
+                Action::StopOptimizing => self.worker.stop_optimizing(),
                 Action::ResetCamera => {
                     self.camera = None;
                     self.user_moved = false;
@@ -510,6 +511,29 @@ impl eframe::App for App {
                     );
                 }
                 Event::Failed { message, .. } => self.st.error = Some(message),
+                Event::Warning(message) => {
+                    self.st.error = Some(message);
+                    self.st.gradient_pending = false;
+                    self.st.optimizing = None;
+                }
+                Event::Gradient { generation, gradients, seconds } => {
+                    self.st.gradient_pending = false;
+                    self.st.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());
+                    self.st.gradient = Some((generation, *gradients));
+                }
+                Event::OptimizerStep { evaluation, of, efficiency, violation } => {
+                    self.st.optimizing = Some((evaluation, of, efficiency, violation));
+                }
+                Event::Optimized { case, efficiency, baseline, feasible, status } => {
+                    self.st.optimizing = None;
+                    self.st.case = *case;
+                    self.st.view = None;
+                    self.st.gradient = None;
+                    self.st.optimized = Some(format!(
+                        "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
+                        if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
+                    ));
+                }
             }
         }
         let snap = self.worker.latest();
@@ -541,7 +565,10 @@ impl eframe::App for App {
                     actions.extend(ui::parameters(ui, &mut self.st));
                 });
                 egui::CollapsingHeader::new("Morphing (Table 1 bounds)").default_open(true).show(ui, |ui| {
-                    actions.extend(ui::morphing(ui, &mut self.st, None));
+                    actions.extend(ui::morphing(ui, &mut self.st));
+                });
+                egui::CollapsingHeader::new("Gradient and optimization").default_open(true).show(ui, |ui| {
+                    actions.extend(ui::optimization(ui, &mut self.st));
                 });
                 egui::CollapsingHeader::new("Files").default_open(true).show(ui, |ui| {
                     actions.extend(ui::files(ui, &mut self.st));

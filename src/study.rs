@@ -75,6 +75,30 @@ pub fn carry_schedules(from: &Case, into: &mut Case) {
     bend(&from.morphing.bend2, &mut into.morphing.bend2);
 }
 
+/// `case` with the variables of `problem` (made from it) set to `x` (case units).
+pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
+    let mut sets = Vec::new();
+    for (k, v) in problem.variables.iter().enumerate() {
+        match v.name.split_once('[') {
+            None => sets.push(format!("morphing.{}={}", v.name, x[k])),
+            Some((base, _)) => {
+                let knots: Vec<String> = problem
+                    .variables
+                    .iter()
+                    .zip(x)
+                    .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
+                    .map(|(_, x)| x.to_string())
+                    .collect();
+                let s = format!("morphing.{base}=[{}]", knots.join(", "));
+                if !sets.contains(&s) {
+                    sets.push(s);
+                }
+            }
+        }
+    }
+    Ok(Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?)
+}
+
 /// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
 /// start where it names the same variables) and write `optimum.toml`,
 /// `iterations.csv` and `summary.json` (last) into `dir`.
@@ -120,27 +144,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
             .unwrap_or(0)
     });
     let best = &outcome.history[pick];
-    // The optimum as a case file: the resolved case with the variables overridden.
-    let mut sets = Vec::new();
-    for (k, v) in problem.variables.iter().enumerate() {
-        match v.name.split_once('[') {
-            None => sets.push(format!("morphing.{}={}", v.name, best.x[k])),
-            Some((base, _)) => {
-                let knots: Vec<String> = problem
-                    .variables
-                    .iter()
-                    .zip(&best.x)
-                    .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
-                    .map(|(_, x)| x.to_string())
-                    .collect();
-                let s = format!("morphing.{base}=[{}]", knots.join(", "));
-                if !sets.contains(&s) {
-                    sets.push(s);
-                }
-            }
-        }
-    }
-    let optimum = Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?;
+    let optimum = case_at(case, &problem, &best.x)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let write = |name: &str, bytes: &[u8]| {
         output::write_atomic(&dir.join(name), bytes)

@@ -24,7 +24,7 @@ fn morphing_harness(case: Case) -> Harness<'static, State> {
     let state = State { ui: UiState::new(case, "case.toml"), actions: Vec::new() };
     Harness::builder().with_size(egui::Vec2::new(420.0, 900.0)).build_ui_state(
         |ui, s: &mut State| {
-            let a = ui::morphing(ui, &mut s.ui, None);
+            let a = ui::morphing(ui, &mut s.ui);
             s.actions.extend(a);
         },
         state,
@@ -158,4 +158,30 @@ fn play_pause_and_step_buttons_send_their_commands() {
     let cmds: Vec<&Command> =
         h.state().actions.iter().filter_map(|a| if let Action::Worker(c) = a { Some(c) } else { None }).collect();
     assert_eq!(cmds, [&Command::Run, &Command::Step, &Command::Reset]);
+}
+
+#[test]
+fn gradient_and_optimize_buttons_send_their_commands_once() {
+    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
+        |ui, s: &mut State| {
+            let a = ui::optimization(ui, &mut s.ui);
+            s.actions.extend(a);
+        },
+        State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
+    );
+    h.run();
+    h.get_by_label("Gradient").click();
+    h.run();
+    // While the gradient is pending, the buttons are disabled: a second click sends nothing.
+    h.get_by_label("Gradient").click();
+    h.run();
+    assert_eq!(h.state().actions, [Action::Worker(Command::Gradient)]);
+    h.state_mut().ui.gradient_pending = false;
+    h.run();
+    h.get_by_label("Optimize").click();
+    h.run();
+    assert_eq!(h.state().actions.last(), Some(&Action::Worker(Command::Optimize(20))));
+    h.get_by_label("Stop").click();
+    h.run();
+    assert_eq!(h.state().actions.last(), Some(&Action::StopOptimizing));
 }

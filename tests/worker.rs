@@ -104,3 +104,67 @@ fn dropping_the_handle_joins_the_thread_mid_run() {
     drop(worker);
     assert!(t.elapsed() < Duration::from_secs(10), "joined within a step or so");
 }
+
+fn twisted(k: f64) -> Case {
+    let mut c = coarse(k);
+    c.morphing.twist1.amplitude_deg = Some(10.0);
+    c.morphing.twist1.phase_deg = Some(90.0);
+    c
+}
+
+fn next_event(worker: &Worker, pred: impl Fn(&Event) -> bool) -> Event {
+    let end = std::time::Instant::now() + LONG;
+    loop {
+        if let Some(e) = worker.events().into_iter().find(|e| pred(e)) {
+            return e;
+        }
+        assert!(std::time::Instant::now() < end, "no such event");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn the_gradient_command_answers_with_the_library_gradient() {
+    let worker = Worker::spawn(twisted(0.5), Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Gradient).expect("send");
+    let Event::Gradient { gradients, .. } = next_event(&worker, |e| matches!(e, Event::Gradient { .. })) else {
+        unreachable!()
+    };
+    let direct = flapwing::core::sensitivity::gradients(
+        &twisted(0.5).resolve().expect("resolve"),
+        flapwing::core::sensitivity::Method::Dual,
+    )
+    .expect("gradients");
+    assert_eq!(*gradients, direct);
+    // With no scheduled mode the answer is a warning, and the worker carries on.
+    worker.send(Command::SetCase(Box::new(coarse(0.5)))).expect("send");
+    worker.send(Command::Gradient).expect("send");
+    let w = next_event(&worker, |e| matches!(e, Event::Warning(_)));
+    assert!(matches!(&w, Event::Warning(m) if m.contains("no morphing mode")), "{w:?}");
+    worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation >= 2).expect("alive");
+}
+
+#[test]
+fn optimize_reports_each_simulation_then_runs_the_optimum() {
+    let worker = Worker::spawn(twisted(0.75), Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Optimize(4)).expect("send");
+    let e = next_event(&worker, |e| matches!(e, Event::Optimized { .. }));
+    let Event::Optimized { case, efficiency, baseline, feasible, .. } = e else { unreachable!() };
+    assert!(feasible, "the start is feasible (baseline lift and thrust), so the best is too");
+    assert!(efficiency.is_finite() && baseline.is_finite());
+    let snap = worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation >= 2).expect("optimum runs");
+    let direct = Simulation::new(case.resolve().expect("resolve")).run().expect("run");
+    assert_eq!(snap.means, Some(direct), "the worker now runs the optimum");
+    assert!((direct.efficiency - efficiency).abs() < 1e-12);
+}
+
+#[test]
+fn stop_ends_an_optimization_early_and_keeps_its_best() {
+    let worker = Worker::spawn(twisted(0.75), Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Optimize(200)).expect("send");
+    next_event(&worker, |e| matches!(e, Event::OptimizerStep { evaluation: 2, .. }));
+    worker.stop_optimizing();
+    let e = next_event(&worker, |e| matches!(e, Event::Optimized { .. }));
+    let Event::Optimized { status, .. } = e else { unreachable!() };
+    assert_eq!(status, "stopped by the user");
+}

@@ -9,6 +9,7 @@
 
 use crate::case::Case;
 use crate::core::schedule::periodic_spline_weights;
+use crate::core::sensitivity::Gradients;
 use crate::worker::{Command, RunState, Snapshot};
 use eframe::egui;
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
@@ -27,6 +28,8 @@ pub enum Action {
     Export(PathBuf),
     /// Fit the camera to the scene again.
     ResetCamera,
+    /// End a running optimization after its current simulation.
+    StopOptimizing,
 }
 
 /// The x axis of the load plots.
@@ -59,6 +62,16 @@ pub struct UiState {
     pub status: String,
     /// The last error, shown in red until dismissed.
     pub error: Option<String>,
+    /// The last gradient (drawn on the spline knots) and the design it belongs to.
+    pub gradient: Option<(u64, Gradients)>,
+    /// Simulations per optimization request.
+    pub optimize_evaluations: u32,
+    /// The running optimization's last report: (evaluation, of, efficiency, violation).
+    pub optimizing: Option<(usize, u32, f64, f64)>,
+    /// The last optimization's outcome, in words.
+    pub optimized: Option<String>,
+    /// A gradient was asked for and has not arrived.
+    pub gradient_pending: bool,
 }
 
 impl UiState {
@@ -74,6 +87,11 @@ impl UiState {
             x_axis: XAxis::Time,
             status: String::new(),
             error: None,
+            gradient: None,
+            optimize_evaluations: 20,
+            optimizing: None,
+            optimized: None,
+            gradient_pending: false,
         }
     }
 
@@ -83,6 +101,7 @@ impl UiState {
             Ok(_) => {
                 self.error = None;
                 self.view = None;
+                self.gradient = None;
                 Some(Action::Worker(Command::SetCase(Box::new(self.case.clone()))))
             }
             Err(e) => {
@@ -215,9 +234,19 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
 }
 
 /// Per mode: the schedule kind, a sinusoid's amplitude and phase, or a spline editor.
-pub fn morphing(ui: &mut egui::Ui, st: &mut UiState, gradient: Option<&[f64]>) -> Vec<Action> {
+pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
+    let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
     for (m, (name, unit, bound)) in MODES.iter().enumerate() {
+        // dη per knot of this mode, in knot order, if the last gradient has them.
+        let knot_gradient: Option<Vec<f64>> = grad.as_ref().map(|g| {
+            g.variables
+                .iter()
+                .zip(&g.efficiency.1)
+                .filter(|(v, _)| v.mode == m && v.name.contains("knots"))
+                .map(|(_, d)| *d)
+                .collect()
+        });
         let (amp, phase, knots) = mode_fields(&mut st.case, m);
         let kind = if knots.is_some() {
             Kind::Spline
@@ -295,8 +324,7 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState, gradient: Option<&[f64]>) -
             }
             Kind::Spline => {
                 if let Some(k) = knots.as_mut() {
-                    let g = if m == 0 { gradient } else { None };
-                    commit |= spline_editor(ui, name, k, *bound, unit, g);
+                    commit |= spline_editor(ui, name, k, *bound, unit, knot_gradient.as_deref());
                 }
             }
         }
@@ -414,6 +442,63 @@ pub fn spline_editor(
     committed
 }
 
+/// Gradient and optimization controls.
+pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
+    let mut out = Vec::new();
+    let busy = st.optimizing.is_some() || st.gradient_pending;
+    ui.horizontal(|ui| {
+        if ui
+            .add_enabled(!busy, egui::Button::new("Gradient"))
+            .on_hover_text("G: dη per design variable, drawn on the knots")
+            .clicked()
+        {
+            st.gradient_pending = true;
+            out.push(Action::Worker(Command::Gradient));
+        }
+        let l = ui.label("Optimize for");
+        ui.add(egui::DragValue::new(&mut st.optimize_evaluations).range(1..=200).suffix(" simulations"))
+            .labelled_by(l.id);
+    });
+    ui.horizontal(|ui| {
+        if ui.add_enabled(!busy, egui::Button::new("One step")).on_hover_text("one SLSQP simulation").clicked() {
+            st.optimizing = Some((0, 1, f64::NAN, f64::NAN));
+            out.push(Action::Worker(Command::Optimize(1)));
+        }
+        if ui.add_enabled(!busy, egui::Button::new("Optimize")).on_hover_text("O").clicked() {
+            st.optimizing = Some((0, st.optimize_evaluations, f64::NAN, f64::NAN));
+            out.push(Action::Worker(Command::Optimize(st.optimize_evaluations)));
+        }
+        if ui.add_enabled(st.optimizing.is_some(), egui::Button::new("Stop")).clicked() {
+            out.push(Action::StopOptimizing);
+        }
+    });
+    if let Some((i, n, eta, v)) = st.optimizing {
+        let status = if v.is_nan() {
+            "starting".to_string()
+        } else if v <= crate::core::optimize::CONSTRAINT_TOLERANCE {
+            "constraints met".into()
+        } else {
+            format!("constraints violated by {v:.2e}")
+        };
+        ui.label(format!("optimizing: simulation {i}/{n}, efficiency {eta:.4}, {status}"));
+    }
+    if let Some(s) = &st.optimized {
+        ui.label(s);
+    }
+    if st.gradient_pending {
+        ui.label("computing the gradient...");
+    } else if let Some((_, g)) = &st.gradient {
+        ui.label(format!("efficiency {:.4}; dη per variable:", g.efficiency.0));
+        for (v, d) in g.variables.iter().zip(&g.efficiency.1).take(8) {
+            ui.small(format!("{}: {d:+.3e}", v.name));
+        }
+        if g.variables.len() > 8 {
+            ui.small(format!("(and {} more, drawn as bars on the knots)", g.variables.len() - 8));
+        }
+    }
+    out
+}
+
 /// Save, load, export.
 pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut out = Vec::new();
@@ -474,6 +559,15 @@ pub fn shortcuts(ctx: &egui::Context, st: &mut UiState, snap: Option<&Snapshot>)
         }
         if i.consume_key(Modifiers::NONE, Key::C) {
             out.push(Action::ResetCamera);
+        }
+        let idle = st.optimizing.is_none() && !st.gradient_pending;
+        if i.consume_key(Modifiers::NONE, Key::G) && idle {
+            st.gradient_pending = true;
+            out.push(Action::Worker(Command::Gradient));
+        }
+        if i.consume_key(Modifiers::NONE, Key::O) && idle {
+            st.optimizing = Some((0, st.optimize_evaluations, f64::NAN, f64::NAN));
+            out.push(Action::Worker(Command::Optimize(st.optimize_evaluations)));
         }
     });
     out

@@ -12,8 +12,11 @@
 
 use crate::case::Case;
 use crate::core::loads::Means;
+use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize_until};
+use crate::core::sensitivity::{Gradients, Method, gradients};
 use crate::core::solver::Simulation;
 use crate::scene::Frame;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -32,6 +35,13 @@ pub enum Command {
     Step,
     /// Restart the current design from step 0.
     Reset,
+    /// Differentiate the cycle means with respect to every scheduled coefficient of
+    /// the current design (dual numbers; answered by [`Event::Gradient`]).
+    Gradient,
+    /// Optimize the current design for at most this many simulations (SLSQP, as
+    /// `flapwing optimize`), then run the result ([`Event::Optimized`]); progress comes
+    /// as [`Event::OptimizerStep`]. [`Worker::stop_optimizing`] ends it early.
+    Optimize(u32),
     /// End the thread.
     Shutdown,
 }
@@ -39,6 +49,42 @@ pub enum Command {
 /// Messages that must reach the UI.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Event {
+    /// The gradients of the current design.
+    Gradient {
+        /// The design's number.
+        generation: u64,
+        /// Values and gradients (per case unit of each variable).
+        gradients: Box<Gradients>,
+        /// Seconds it took.
+        seconds: f64,
+    },
+    /// One simulation of an optimization.
+    OptimizerStep {
+        /// 1, 2, …
+        evaluation: usize,
+        /// Its limit.
+        of: u32,
+        /// Efficiency there.
+        efficiency: f64,
+        /// Largest constraint violation (0: feasible).
+        violation: f64,
+    },
+    /// An optimization ended; its design (the best feasible point, else the
+    /// least-violating) is now the worker's design and is running.
+    Optimized {
+        /// The new design.
+        case: Box<Case>,
+        /// Its efficiency.
+        efficiency: f64,
+        /// The baseline's.
+        baseline: f64,
+        /// Whether it satisfies every constraint.
+        feasible: bool,
+        /// NLopt's verdict.
+        status: String,
+    },
+    /// Something the user should read that did not stop a run.
+    Warning(String),
     /// A run of design `generation` completed every step.
     Finished {
         /// The design's number.
@@ -124,6 +170,7 @@ impl Snapshot {
 /// The UI's handle on the solver thread.
 pub struct Worker {
     tx: SyncSender<Command>,
+    stop: Arc<AtomicBool>,
     slot: Arc<Mutex<Option<Arc<Snapshot>>>>,
     events: Receiver<Event>,
     thread: Option<JoinHandle<()>>,
@@ -141,9 +188,11 @@ impl Worker {
         let (tx, rx) = std::sync::mpsc::sync_channel(COMMANDS);
         let (etx, erx) = std::sync::mpsc::sync_channel(EVENTS);
         let slot = Arc::new(Mutex::new(None));
-        let state = Solver::new(Arc::clone(&slot), etx, wake);
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut state = Solver::new(Arc::clone(&slot), etx, wake);
+        state.stop = Arc::clone(&stop);
         let thread = std::thread::Builder::new().name("flapwing-solver".into()).spawn(move || state.run(case, rx))?;
-        Ok(Self { tx, slot, events: erx, thread: Some(thread) })
+        Ok(Self { tx, stop, slot, events: erx, thread: Some(thread) })
     }
 
     /// Send a command; fails (without blocking) only if the queue is full or the
@@ -153,6 +202,12 @@ impl Worker {
             TrySendError::Full(_) => "the solver is busy: command queue full".to_string(),
             TrySendError::Disconnected(_) => "the solver thread has stopped".to_string(),
         })
+    }
+
+    /// End a running optimization after its current simulation (the worker is busy
+    /// and reads no commands meanwhile, so this bypasses the queue).
+    pub fn stop_optimizing(&self) {
+        self.stop.store(true, Ordering::Relaxed);
     }
 
     /// The newest snapshot.
@@ -182,6 +237,7 @@ impl Worker {
 
 impl Drop for Worker {
     fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
         // Blocking send: the worker drains its queue between steps, so this returns
         // within one step even when the queue is full.
         let _ = self.tx.send(Command::Shutdown);
@@ -193,6 +249,7 @@ impl Drop for Worker {
 
 /// The thread's state.
 struct Solver {
+    stop: Arc<AtomicBool>,
     slot: Arc<Mutex<Option<Arc<Snapshot>>>>,
     events: SyncSender<Event>,
     wake: Arc<dyn Fn() + Send + Sync>,
@@ -216,6 +273,7 @@ impl Solver {
         wake: Arc<dyn Fn() + Send + Sync>,
     ) -> Self {
         Self {
+            stop: Arc::default(),
             slot,
             events,
             wake,
@@ -253,6 +311,7 @@ impl Solver {
             };
             let mut new_case = None;
             let mut reset = false;
+            let mut work = Vec::new();
             for cmd in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
                 match cmd {
                     Command::SetCase(c) => new_case = Some(*c),
@@ -269,6 +328,7 @@ impl Solver {
                         self.step_once = true;
                     }
                     Command::Reset => reset = true,
+                    Command::Gradient | Command::Optimize(_) => work.push(cmd),
                     Command::Shutdown => return,
                 }
             }
@@ -276,6 +336,13 @@ impl Solver {
                 self.restart(new_case);
             } else if first_state_change(&self) {
                 self.publish();
+            }
+            for w in work {
+                match w {
+                    Command::Gradient => self.gradient(),
+                    Command::Optimize(n) => self.optimize(n),
+                    _ => {}
+                }
             }
             if (self.running || self.step_once) && self.sim.as_ref().is_some_and(|s| !s.is_done()) {
                 self.step_once = false;
@@ -306,6 +373,91 @@ impl Solver {
             Err(e) => self.fail(e.to_string()),
         }
         self.publish();
+    }
+
+    fn gradient(&mut self) {
+        let Some(case) = &self.case else { return };
+        let t0 = Instant::now();
+        match case.resolve().map_err(|e| e.to_string()).and_then(|p| {
+            if crate::core::sensitivity::design_variables(&p).is_empty() {
+                return Err("no morphing mode is scheduled: give one a sinusoid or a spline first".into());
+            }
+            gradients(&p, Method::Dual).map_err(|e| e.to_string())
+        }) {
+            Ok(g) => {
+                let _ = self.events.send(Event::Gradient {
+                    generation: self.generation,
+                    gradients: Box::new(g),
+                    seconds: t0.elapsed().as_secs_f64(),
+                });
+            }
+            Err(e) => {
+                let _ = self.events.send(Event::Warning(format!("gradient: {e}")));
+            }
+        }
+        (self.wake)();
+    }
+
+    fn optimize(&mut self, evaluations: u32) {
+        let Some(case) = self.case.clone() else { return };
+        self.stop.store(false, Ordering::Relaxed);
+        let problem =
+            match case.resolve().map_err(|e| e.to_string()).and_then(|p| Problem::new(p).map_err(|e| e.to_string())) {
+                Ok(p) => p,
+                Err(e) => {
+                    let _ = self.events.send(Event::Warning(format!("optimize: {e}")));
+                    (self.wake)();
+                    return;
+                }
+            };
+        let events = self.events.clone();
+        let wake = Arc::clone(&self.wake);
+        let stop = Arc::clone(&self.stop);
+        let mut count = 0;
+        let outcome = optimize_until(
+            &problem,
+            &problem.start(),
+            evaluations,
+            &mut |e| {
+                count += 1;
+                let _ = events.send(Event::OptimizerStep {
+                    evaluation: count,
+                    of: evaluations,
+                    efficiency: e.efficiency(),
+                    violation: e.violation,
+                });
+                wake();
+            },
+            &|| stop.load(Ordering::Relaxed),
+        );
+        self.stop.store(false, Ordering::Relaxed);
+        let pick = outcome.best.or_else(|| {
+            (0..outcome.history.len())
+                .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
+        });
+        let Some(best) = pick.map(|i| &outcome.history[i]) else {
+            let _ = self
+                .events
+                .send(Event::Warning(format!("optimize: no design could be simulated ({})", outcome.status)));
+            (self.wake)();
+            return;
+        };
+        match crate::study::case_at(&case, &problem, &best.x) {
+            Ok(optimum) => {
+                let _ = self.events.send(Event::Optimized {
+                    case: Box::new(optimum.clone()),
+                    efficiency: best.efficiency(),
+                    baseline: problem.baseline.efficiency,
+                    feasible: best.violation <= CONSTRAINT_TOLERANCE,
+                    status: outcome.status.clone(),
+                });
+                self.restart(Some(optimum));
+            }
+            Err(e) => {
+                let _ = self.events.send(Event::Warning(format!("optimize: {e:#}")));
+                (self.wake)();
+            }
+        }
     }
 
     fn advance(&mut self) {

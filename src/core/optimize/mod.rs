@@ -145,6 +145,19 @@ pub const CONSTRAINT_TOLERANCE: f64 = 1e-6;
 
 /// Run SLSQP from `x0` for at most `max_evals` evaluations; `on_eval` sees each one.
 pub fn optimize(problem: &Problem, x0: &[f64], max_evals: u32, on_eval: &mut dyn FnMut(&Evaluation)) -> Outcome {
+    optimize_until(problem, x0, max_evals, on_eval, &|| false)
+}
+
+/// [`optimize`], stopping early once `stop()` is true: every later evaluation fails at
+/// once (NaN to SLSQP, which ends within its evaluation limit); the history so far
+/// and its best feasible point are kept.
+pub fn optimize_until(
+    problem: &Problem,
+    x0: &[f64],
+    max_evals: u32,
+    on_eval: &mut dyn FnMut(&Evaluation),
+    stop: &dyn Fn() -> bool,
+) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
     let state = RefCell::new((Vec::<Evaluation>::new(), None::<usize>, on_eval));
@@ -154,6 +167,9 @@ pub fn optimize(problem: &Problem, x0: &[f64], max_evals: u32, on_eval: &mut dyn
         let x: Vec<f64> = y.iter().zip(&scale).map(|(a, s)| a * s).collect();
         if let Some(i) = st.0.iter().rposition(|e| e.x == x) {
             return Some(i);
+        }
+        if stop() {
+            return None;
         }
         let e = problem.evaluate(&x).ok()?;
         (st.2)(&e);
@@ -206,6 +222,7 @@ pub fn optimize(problem: &Problem, x0: &[f64], max_evals: u32, on_eval: &mut dyn
     let _ = opt.add_inequality_mconstraint(m, constraint, (), &vec![CONSTRAINT_TOLERANCE; m]);
     let mut y: Vec<f64> = (0..n).map(|k| x0[k] / scale[k]).collect();
     let status = match opt.optimize(&mut y) {
+        _ if stop() => "stopped by the user".to_string(),
         Ok((s, _)) => format!("{s:?}"),
         Err((f, _)) => format!("stopped: {f:?}"),
     };

@@ -174,3 +174,20 @@ fn render_cli_rejects_bad_options_with_one_line() {
         assert!(err.contains(needle) && err.lines().count() == 1, "{args:?}: {err}");
     }
 }
+
+#[test]
+fn render_without_an_adapter_names_the_package_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("frames");
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");
+    // No backend at all: no adapter can be found.
+    let o = Command::new(env!("CARGO_BIN_EXE_flapwing"))
+        .args(["render", case, "--out", out.to_str().expect("utf8")])
+        .env("WGPU_BACKEND", "")
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no graphics adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
+    assert!(!out.exists(), "nothing written");
+}

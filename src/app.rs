@@ -66,6 +66,9 @@ struct Measure {
     reported: bool,
 }
 
+/// What the 3D texture shows: design, step, camera, pixels, colour scales.
+type DrawnKey = (u64, usize, Camera, (u32, u32), Scales);
+
 /// The workbench.
 pub struct App {
     worker: Worker,
@@ -77,7 +80,7 @@ pub struct App {
     drawn_panels: usize,
     gpu: Option<Gpu>,
     scales: Scales,
-    drawn: Option<(u64, usize, Camera, (u32, u32))>,
+    drawn: Option<DrawnKey>,
     loop_clock: Instant,
     export: Option<Export>,
     options: Options,
@@ -152,10 +155,19 @@ impl App {
         &self.st
     }
 
-    /// Make `case` the design and run it, as loading a file does.
+    /// Make `case` the design and run it, as loading a file does (the view is
+    /// fitted again, the shown step follows the run, old errors and gradients go).
     pub fn set_case(&mut self, case: Case) {
         self.st.case = case.clone();
-        self.apply(vec![Action::Worker(Command::SetCase(Box::new(case)))]);
+        self.st.committed = case.clone();
+        self.st.view = None;
+        self.st.error = None;
+        self.st.gradient = None;
+        self.camera = None;
+        self.user_moved = false;
+        if let Err(e) = self.worker.send(Command::SetCase(Box::new(case))) {
+            self.st.error = Some(e);
+        }
     }
 
     fn apply(&mut self, actions: Vec<Action>) {
@@ -175,14 +187,8 @@ impl App {
                 }
                 Action::Load(path) => match Case::load(&path, &[]) {
                     Ok(case) => {
-                        self.st.case = case.clone();
-                        self.st.view = None;
-                        self.st.error = None;
+                        self.set_case(case);
                         self.st.status = format!("loaded {}", path.display());
-                        self.camera = None;
-                        if let Err(e) = self.worker.send(Command::SetCase(Box::new(case))) {
-                            self.st.error = Some(e);
-                        }
                     }
                     Err(e) => self.st.error = Some(e.to_string()),
                 },
@@ -197,11 +203,19 @@ impl App {
     }
 
     fn start_export(&mut self, dir: PathBuf) {
+        if self.gpu.is_none() || self.camera.is_none() {
+            self.st.error = Some("export needs the 3D view, and this window has no GPU device".into());
+            return;
+        }
         let Some(s) = &self.snap else { return };
         let spp = s.steps_per_period.max(1);
         let last = s.step();
-        let first = last.saturating_sub(spp);
-        let frames = s.frames[first..=last].to_vec();
+        // The last period, its first instant once (t/T = 0 and 1 are the same phase).
+        let first = last.saturating_sub(spp - 1);
+        let Some(frames) = s.frames.get(first..=last).filter(|f| !f.is_empty()).map(<[_]>::to_vec) else {
+            self.st.error = Some("nothing to export yet: no step has been computed".into());
+            return;
+        };
         if let Err(e) = std::fs::create_dir_all(&dir) {
             self.st.error = Some(format!("{}: cannot create: {e}", dir.display()));
             return;
@@ -212,6 +226,7 @@ impl App {
 
     fn export_one(&mut self) {
         let (Some(ex), Some(gpu), Some(cam)) = (self.export.as_mut(), self.gpu.as_mut(), self.camera) else {
+            self.export = None;
             return;
         };
         let Some(frame) = ex.frames.get(ex.next) else {
@@ -246,7 +261,8 @@ impl App {
         }
         if self.st.loop_cycle && s.state == RunState::Done {
             let spp = s.steps_per_period.max(1);
-            let first = last.saturating_sub(spp);
+            // One period, each phase once (t/T = 0 and 1 coincide).
+            let first = last.saturating_sub(spp - 1);
             // About two seconds per cycle.
             let per = 2.0 / spp as f64;
             let k = (self.loop_clock.elapsed().as_secs_f64() / per) as usize % (last - first + 1).max(1);
@@ -322,7 +338,7 @@ impl App {
             );
             self.drawn = None;
         }
-        let key = (s.generation, frame.step, cam, size);
+        let key = (s.generation, frame.step, cam, size, self.scales);
         if self.drawn != Some(key) {
             let t0 = Instant::now();
             gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales));
@@ -519,13 +535,17 @@ impl eframe::App for App {
                 Event::Gradient { generation, gradients, seconds } => {
                     self.st.gradient_pending = false;
                     self.st.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());
-                    self.st.gradient = Some((generation, *gradients));
+                    // A gradient of a design replaced meanwhile is not drawn on the new one.
+                    if self.snap.as_ref().is_none_or(|s| s.generation == generation) {
+                        self.st.gradient = Some((generation, *gradients));
+                    }
                 }
                 Event::OptimizerStep { evaluation, of, efficiency, violation } => {
                     self.st.optimizing = Some((evaluation, of, efficiency, violation));
                 }
                 Event::Optimized { case, efficiency, baseline, feasible, status } => {
                     self.st.optimizing = None;
+                    self.st.committed = (*case).clone();
                     self.st.case = *case;
                     self.st.view = None;
                     self.st.gradient = None;

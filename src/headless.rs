@@ -90,7 +90,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
 
 /// Parse `azimuth,elevation,distance` (degrees, degrees, root chords).
 pub fn parse_camera(s: &str) -> Result<(f32, f32, f32)> {
-    let v: Vec<f32> = s.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+    let v: Vec<f32> = s.split(',').map(|x| x.trim().parse().unwrap_or(f32::NAN)).collect();
     match v[..] {
         [a, e, d] if a.is_finite() && (-90.0..=90.0).contains(&e) && d > 0.0 && d.is_finite() => Ok((a, e, d)),
         _ => bail!(

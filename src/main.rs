@@ -160,9 +160,16 @@ fn run(cli: Cli) -> Result<()> {
             gradient(&case, &set, &method, step, modal, &variables, out)
         }
         Some(Command::Gui { case, set, screenshot, after, measure, idle }) => {
+            let seconds = |flag: &str, s: f64| {
+                if s.is_finite() && (0.0..=86_400.0).contains(&s) {
+                    Ok(Duration::from_secs_f64(s))
+                } else {
+                    Err(anyhow::anyhow!("{flag} {s}: expected seconds in 0..=86400"))
+                }
+            };
             let options = flapwing::app::Options {
-                screenshot: screenshot.map(|p| (p, Duration::from_secs_f64(after.max(0.0)))),
-                measure: measure.map(|m| Duration::from_secs_f64(m.max(0.1))),
+                screenshot: screenshot.map(|p| seconds("--after", after).map(|d| (p, d))).transpose()?,
+                measure: measure.map(|m| seconds("--measure", m.max(0.1))).transpose()?,
                 measure_idle: idle,
             };
             gui(case, &set, options)

@@ -272,7 +272,7 @@ fn grid_and_axes(m: &mut Mesh, frame: &Frame, c: f32) {
     let half = (0.5 * frame.span()).max(c);
     let z0 = -1.2 * half;
     let x_far = frame.wake_nodes.iter().fold(4.0 * c, |m, v| if v[0].is_finite() { m.max(v[0]) } else { m });
-    let (x0, x1) = ((-2.0 * c).floor(), (x_far / c).ceil() * c);
+    let (x0, x1) = (-2.0 * c, (x_far / c).ceil() * c);
     let (y0, y1) = (-(half / c).ceil() * c - c, (half / c).ceil() * c + c);
     let g = [0.55, 0.55, 0.58];
     let zn = [0.0; 3];

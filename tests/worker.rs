@@ -62,7 +62,9 @@ fn a_burst_of_designs_is_coalesced_and_the_last_one_runs() {
 
 #[test]
 fn pause_and_step_advance_one_step_at_a_time() {
-    let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");
+    let mut case = coarse(0.5);
+    case.time.periods = 100.0; // far from done when Pause arrives, even on a loaded machine
+    let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
     worker.send(Command::Pause).expect("send");
     let paused = worker.wait_for(LONG, |s| s.state == RunState::Paused).expect("paused");
     std::thread::sleep(Duration::from_millis(100));
@@ -73,7 +75,7 @@ fn pause_and_step_advance_one_step_at_a_time() {
     std::thread::sleep(Duration::from_millis(100));
     assert_eq!(worker.latest().expect("snapshot").step(), stepped.step(), "one step per Step");
     worker.send(Command::Run).expect("send");
-    worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+    worker.wait_for(LONG, |s| s.step() > stepped.step() + 1).expect("running again");
 }
 
 #[test]
@@ -97,7 +99,9 @@ fn a_failing_design_reports_and_the_worker_lives_on() {
 #[test]
 fn dropping_the_handle_joins_the_thread_mid_run() {
     let mut case = coarse(0.5);
-    case.time.periods = 20.0; // long enough to be mid-run when dropped
+    // 12 000 steps of free wake: hours to finish, so a Drop that waited for the run
+    // to end would fail the bound below.
+    case.time.periods = 1000.0;
     let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
     worker.wait_for(LONG, |s| s.step() >= 3).expect("running");
     let t = std::time::Instant::now();
@@ -112,15 +116,25 @@ fn twisted(k: f64) -> Case {
     c
 }
 
-fn next_event(worker: &Worker, pred: impl Fn(&Event) -> bool) -> Event {
+/// Events up to and including the first that satisfies `pred`, which comes last.
+fn events_until(worker: &Worker, pred: impl Fn(&Event) -> bool) -> Vec<Event> {
     let end = std::time::Instant::now() + LONG;
+    let mut seen = Vec::new();
     loop {
-        if let Some(e) = worker.events().into_iter().find(|e| pred(e)) {
-            return e;
+        for e in worker.events() {
+            let hit = pred(&e);
+            seen.push(e);
+            if hit {
+                return seen;
+            }
         }
-        assert!(std::time::Instant::now() < end, "no such event");
+        assert!(std::time::Instant::now() < end, "no such event in {seen:?}");
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+fn next_event(worker: &Worker, pred: impl Fn(&Event) -> bool) -> Event {
+    events_until(worker, pred).pop().expect("an event")
 }
 
 #[test]
@@ -148,8 +162,14 @@ fn the_gradient_command_answers_with_the_library_gradient() {
 fn optimize_reports_each_simulation_then_runs_the_optimum() {
     let worker = Worker::spawn(twisted(0.75), Arc::new(|| {})).expect("spawn");
     worker.send(Command::Optimize(4)).expect("send");
-    let e = next_event(&worker, |e| matches!(e, Event::Optimized { .. }));
-    let Event::Optimized { case, efficiency, baseline, feasible, .. } = e else { unreachable!() };
+    let mut seen = events_until(&worker, |e| matches!(e, Event::Optimized { .. }));
+    let steps: Vec<usize> = seen
+        .iter()
+        .filter_map(|e| if let Event::OptimizerStep { evaluation, of: 4, .. } = e { Some(*evaluation) } else { None })
+        .collect();
+    assert!(!steps.is_empty() && steps.len() <= 4, "{steps:?}");
+    assert_eq!(steps, (1..=steps.len()).collect::<Vec<_>>(), "every simulation reported, in order");
+    let Some(Event::Optimized { case, efficiency, baseline, feasible, .. }) = seen.pop() else { unreachable!() };
     assert!(feasible, "the start is feasible (baseline lift and thrust), so the best is too");
     assert!(efficiency.is_finite() && baseline.is_finite());
     let snap = worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation >= 2).expect("optimum runs");
@@ -164,7 +184,21 @@ fn stop_ends_an_optimization_early_and_keeps_its_best() {
     worker.send(Command::Optimize(200)).expect("send");
     next_event(&worker, |e| matches!(e, Event::OptimizerStep { evaluation: 2, .. }));
     worker.stop_optimizing();
-    let e = next_event(&worker, |e| matches!(e, Event::Optimized { .. }));
-    let Event::Optimized { status, .. } = e else { unreachable!() };
+    let mut seen = events_until(&worker, |e| matches!(e, Event::Optimized { .. }));
+    let Some(Event::Optimized { status, feasible, .. }) = seen.pop() else { unreachable!() };
     assert_eq!(status, "stopped by the user");
+    assert!(feasible, "the feasible start (or better) is kept");
+    let ran = seen.iter().filter(|e| matches!(e, Event::OptimizerStep { .. })).count();
+    assert!(ran < 10, "stopped after {ran} of 200 simulations");
+}
+
+#[test]
+fn dropping_the_handle_mid_optimization_stops_it_and_joins() {
+    let worker = Worker::spawn(twisted(0.75), Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Optimize(200)).expect("send");
+    next_event(&worker, |e| matches!(e, Event::OptimizerStep { .. }));
+    let t = std::time::Instant::now();
+    drop(worker);
+    // 200 simulations would take minutes; the stop takes effect after the current one.
+    assert!(t.elapsed() < Duration::from_secs(30), "joined after {:?}", t.elapsed());
 }

@@ -50,8 +50,8 @@ pub struct UiState {
     pub case_path: String,
     /// Folder typed for PNG export.
     pub export_dir: String,
-    /// Whether the worker is asked to compute.
-    pub playing: bool,
+    /// The design last sent to the worker (an edit that ends without a change sends nothing).
+    pub committed: Case,
     /// The step shown (`None`: the newest).
     pub view: Option<usize>,
     /// Replay the last computed cycle once the run is done.
@@ -78,10 +78,10 @@ impl UiState {
     /// State for a design loaded from `path`.
     pub fn new(case: Case, path: &str) -> Self {
         Self {
+            committed: case.clone(),
             case,
             case_path: path.to_string(),
             export_dir: "runs/frames".into(),
-            playing: true,
             view: None,
             loop_cycle: true,
             x_axis: XAxis::Time,
@@ -97,11 +97,15 @@ impl UiState {
 
     /// Validate the edited design and, if it resolves, the action that runs it.
     fn commit(&mut self) -> Option<Action> {
+        if self.case == self.committed {
+            return None;
+        }
         match self.case.resolve() {
             Ok(_) => {
                 self.error = None;
                 self.view = None;
                 self.gradient = None;
+                self.committed = self.case.clone();
                 Some(Action::Worker(Command::SetCase(Box::new(self.case.clone()))))
             }
             Err(e) => {
@@ -148,11 +152,9 @@ pub fn playback(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) ->
     ui.horizontal(|ui| {
         let running = snap.is_some_and(|s| s.state == RunState::Running);
         if ui.button(if running { "Pause" } else { "Run" }).on_hover_text("Space").clicked() {
-            st.playing = !running;
             out.push(Action::Worker(if running { Command::Pause } else { Command::Run }));
         }
         if ui.button("Step").on_hover_text("→ / S: compute one step").clicked() {
-            st.playing = false;
             out.push(Action::Worker(Command::Step));
         }
         if ui.button("Restart").on_hover_text("R: run the design from step 0").clicked() {
@@ -222,7 +224,7 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             egui::DragValue::new(&mut c.flight.root_pitch_deg).range(-30.0..=30.0).speed(0.2).suffix("°"),
         );
         row(ui, "Aspect ratio", egui::DragValue::new(&mut c.wing.aspect_ratio).range(0.5..=400.0).speed(0.05));
-        row(ui, "Chordwise panels", egui::DragValue::new(&mut c.mesh.chordwise).range(1..=40));
+        row(ui, "Chordwise panels", egui::DragValue::new(&mut c.mesh.chordwise).range(2..=40));
         row(ui, "Spanwise panels (half)", egui::DragValue::new(&mut c.mesh.spanwise).range(1..=80));
         row(ui, "Steps per period", egui::DragValue::new(&mut c.time.steps_per_period).range(4..=1000));
         row(ui, "Periods", egui::DragValue::new(&mut c.time.periods).range(0.25..=100.0).speed(0.05));
@@ -543,11 +545,9 @@ pub fn shortcuts(ctx: &egui::Context, st: &mut UiState, snap: Option<&Snapshot>)
             out.push(Action::Export(PathBuf::from(&st.export_dir)));
         }
         if i.consume_key(Modifiers::NONE, Key::Space) {
-            st.playing = !running;
             out.push(Action::Worker(if running { Command::Pause } else { Command::Run }));
         }
         if i.consume_key(Modifiers::NONE, Key::ArrowRight) || i.consume_key(Modifiers::NONE, Key::S) {
-            st.playing = false;
             out.push(Action::Worker(Command::Step));
         }
         if i.consume_key(Modifiers::NONE, Key::R) {

@@ -198,6 +198,12 @@ impl Worker {
     /// Send a command; fails (without blocking) only if the queue is full or the
     /// thread is gone.
     pub fn send(&self, command: Command) -> Result<(), String> {
+        if matches!(command, Command::Optimize(_)) {
+            // A Stop pressed before this optimization starts must not carry over;
+            // cleared here, not by the worker, so a Stop (or a Drop) after this point
+            // is never erased.
+            self.stop.store(false, Ordering::Relaxed);
+        }
         self.tx.try_send(command).map_err(|e| match e {
             TrySendError::Full(_) => "the solver is busy: command queue full".to_string(),
             TrySendError::Disconnected(_) => "the solver thread has stopped".to_string(),
@@ -237,11 +243,18 @@ impl Worker {
 
 impl Drop for Worker {
     fn drop(&mut self) {
+        // Stop an optimization, then ask the thread to end. The worker may be blocked
+        // on a full event channel, so keep draining events until it has finished.
         self.stop.store(true, Ordering::Relaxed);
-        // Blocking send: the worker drains its queue between steps, so this returns
-        // within one step even when the queue is full.
-        let _ = self.tx.send(Command::Shutdown);
+        let mut asked = false;
         if let Some(t) = self.thread.take() {
+            while !t.is_finished() {
+                while self.events.try_recv().is_ok() {}
+                if !asked {
+                    asked = !matches!(self.tx.try_send(Command::Shutdown), Err(TrySendError::Full(_)));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
             let _ = t.join();
         }
     }
@@ -334,14 +347,19 @@ impl Solver {
             }
             if new_case.is_some() || reset {
                 self.restart(new_case);
-            } else if first_state_change(&self) {
+            } else if published_state_is_stale(&self) {
                 self.publish();
             }
             for w in work {
-                match w {
+                let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match w {
                     Command::Gradient => self.gradient(),
                     Command::Optimize(n) => self.optimize(n),
                     _ => {}
+                }));
+                if let Err(panic) = done {
+                    let what = panic_message(panic.as_ref());
+                    let _ = self.events.send(Event::Warning(format!("the solver stopped unexpectedly: {what}")));
+                    (self.wake)();
                 }
             }
             if (self.running || self.step_once) && self.sim.as_ref().is_some_and(|s| !s.is_done()) {
@@ -400,7 +418,6 @@ impl Solver {
 
     fn optimize(&mut self, evaluations: u32) {
         let Some(case) = self.case.clone() else { return };
-        self.stop.store(false, Ordering::Relaxed);
         let problem =
             match case.resolve().map_err(|e| e.to_string()).and_then(|p| Problem::new(p).map_err(|e| e.to_string())) {
                 Ok(p) => p,
@@ -430,7 +447,6 @@ impl Solver {
             },
             &|| stop.load(Ordering::Relaxed),
         );
-        self.stop.store(false, Ordering::Relaxed);
         let pick = outcome.best.or_else(|| {
             (0..outcome.history.len())
                 .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
@@ -479,11 +495,7 @@ impl Solver {
             }
             Ok(Err(e)) => self.fail(format!("simulation failed: {e}")),
             Err(panic) => {
-                let what = panic
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_else(|| "unknown panic".into());
+                let what = panic_message(panic.as_ref());
                 self.fail(format!("the solver stopped unexpectedly: {what}"));
             }
         }
@@ -551,7 +563,16 @@ impl Solver {
     }
 }
 
+/// A panic's message.
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
 /// Whether the published state is stale (a Run/Pause changed it).
-fn first_state_change(s: &Solver) -> bool {
+fn published_state_is_stale(s: &Solver) -> bool {
     s.slot.lock().ok().and_then(|g| g.as_ref().map(|snap| snap.state != s.state())).unwrap_or(true)
 }

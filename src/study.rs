@@ -39,18 +39,20 @@ pub struct Optimized {
     pub variables: Vec<(String, f64)>,
 }
 
+/// `n` spline knots sampling `amp sin(2π t/T + phase)` at t/T = k/n.
+pub fn sinusoid_knots(amp: f64, phase_deg: f64, n: usize) -> Vec<f64> {
+    let tau = std::f64::consts::TAU;
+    (0..n).map(|k| amp * (tau * k as f64 / n as f64 + phase_deg.to_radians()).sin()).collect()
+}
+
 /// Copy the schedules of `from` into `into` for every mode `into` schedules, converting
 /// a sinusoid into a spline's knots (sampled at t/T = k/n) where the kinds differ; a
 /// mode `from` does not schedule, or a spline where `into` wants a sinusoid, is left.
 pub fn carry_schedules(from: &Case, into: &mut Case) {
-    fn sample(amp: f64, phase_deg: f64, n: usize) -> Vec<f64> {
-        let tau = std::f64::consts::TAU;
-        (0..n).map(|k| amp * (tau * k as f64 / n as f64 + phase_deg.to_radians()).sin()).collect()
-    }
     fn twist(f: &TwistCase, t: &mut TwistCase) {
         match (&f.knots_deg, f.amplitude_deg, t.knots_deg.as_mut()) {
             (Some(k), _, Some(tk)) if k.len() == tk.len() => tk.clone_from(k),
-            (None, Some(a), Some(tk)) => *tk = sample(a, f.phase_deg.unwrap_or(0.0), tk.len()),
+            (None, Some(a), Some(tk)) => *tk = sinusoid_knots(a, f.phase_deg.unwrap_or(0.0), tk.len()),
             (None, Some(a), None) if t.amplitude_deg.is_some() => {
                 t.amplitude_deg = Some(a);
                 t.phase_deg = f.phase_deg;
@@ -61,7 +63,7 @@ pub fn carry_schedules(from: &Case, into: &mut Case) {
     fn bend(f: &BendCase, t: &mut BendCase) {
         match (&f.knots_chords, f.amplitude_chords, t.knots_chords.as_mut()) {
             (Some(k), _, Some(tk)) if k.len() == tk.len() => tk.clone_from(k),
-            (None, Some(a), Some(tk)) => *tk = sample(a, f.phase_deg.unwrap_or(0.0), tk.len()),
+            (None, Some(a), Some(tk)) => *tk = sinusoid_knots(a, f.phase_deg.unwrap_or(0.0), tk.len()),
             (None, Some(a), None) if t.amplitude_chords.is_some() => {
                 t.amplitude_chords = Some(a);
                 t.phase_deg = f.phase_deg;
@@ -138,11 +140,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         bail!("{}: the start point cannot be simulated", path.display());
     }
     let feasible = outcome.best.is_some();
-    let pick = outcome.best.unwrap_or_else(|| {
-        (0..outcome.history.len())
-            .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
-            .unwrap_or(0)
-    });
+    let pick = outcome.chosen().unwrap_or(0);
     let best = &outcome.history[pick];
     let optimum = case_at(case, &problem, &best.x)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;

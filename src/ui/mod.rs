@@ -285,11 +285,8 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
                 }
                 Kind::Spline => {
                     // Start from the sinusoid's samples (or zero): the shape stays.
-                    let (a, p) = (amp.unwrap_or(0.0), phase.unwrap_or(0.0).to_radians());
-                    let tau = std::f64::consts::TAU;
-                    *knots = Some(
-                        (0..DEFAULT_KNOTS).map(|k| a * (tau * k as f64 / DEFAULT_KNOTS as f64 + p).sin()).collect(),
-                    );
+                    *knots =
+                        Some(crate::study::sinusoid_knots(amp.unwrap_or(0.0), phase.unwrap_or(0.0), DEFAULT_KNOTS));
                     *amp = None;
                     *phase = None;
                 }

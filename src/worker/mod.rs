@@ -447,11 +447,7 @@ impl Solver {
             },
             &|| stop.load(Ordering::Relaxed),
         );
-        let pick = outcome.best.or_else(|| {
-            (0..outcome.history.len())
-                .min_by(|&a, &b| outcome.history[a].violation.total_cmp(&outcome.history[b].violation))
-        });
-        let Some(best) = pick.map(|i| &outcome.history[i]) else {
+        let Some(best) = outcome.chosen().map(|i| &outcome.history[i]) else {
             let _ = self
                 .events
                 .send(Event::Warning(format!("optimize: no design could be simulated ({})", outcome.status)));

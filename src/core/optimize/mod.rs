@@ -140,6 +140,16 @@ pub struct Outcome {
     pub status: String,
 }
 
+impl Outcome {
+    /// The design to report: the best feasible point, else the least-violating one
+    /// (`None` only when nothing could be simulated).
+    pub fn chosen(&self) -> Option<usize> {
+        self.best.or_else(|| {
+            (0..self.history.len()).min_by(|&a, &b| self.history[a].violation.total_cmp(&self.history[b].violation))
+        })
+    }
+}
+
 /// Constraint tolerance: SLSQP needs a non-zero one (with zero it returns the start).
 pub const CONSTRAINT_TOLERANCE: f64 = 1e-6;
 

@@ -39,8 +39,10 @@ enum Command {
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// `dual` (exact forward-mode through the whole run) or `fd` (central differences).
-        #[arg(long, default_value = "dual")]
+        /// `direct` (the direct method, Eqs 14–28: one run carrying every variable's
+        /// tangent), `dual` (forward-mode dual numbers through the whole run, one run per
+        /// variable: the reference) or `fd` (central differences).
+        #[arg(long, default_value = "direct")]
         method: String,
         /// Finite-difference step in the variables' units (deg or chords).
         #[arg(long, default_value_t = 1e-5)]
@@ -253,14 +255,11 @@ fn gradient(
     let case = Case::load(path, set)?;
     let params = case.resolve()?;
     let method = match method {
+        "direct" => Method::Direct,
         "dual" => Method::Dual,
         "fd" if step.is_finite() && step > 0.0 => Method::FiniteDifference { step },
         "fd" => bail!("--step: must be a positive number, got {step}"),
-        "direct" => bail!(
-            "--method direct: the hand-derived direct method (paper Eqs 14-28) is not built yet; \
-             use --method dual (exact forward-mode derivatives) or --method fd"
-        ),
-        other => bail!("--method: `{other}` is not one of dual, fd"),
+        other => bail!("--method: `{other}` is not one of direct, dual, fd"),
     };
     let all = design_variables(&params);
     if all.is_empty() {
@@ -288,7 +287,11 @@ fn gradient(
             .collect();
     let json = serde_json::json!({
         "case": path.display().to_string(),
-        "method": match method { Method::Dual => "dual".to_string(), Method::FiniteDifference { step } => format!("fd (central, step {step})") },
+        "method": match method {
+            Method::Direct => "direct".to_string(),
+            Method::Dual => "dual".to_string(),
+            Method::FiniteDifference { step } => format!("fd (central, step {step})"),
+        },
         "design_variables": keep.iter().map(|&k| g.variables[k].name.clone()).collect::<Vec<_>>(),
         "values": keep.iter().map(|&k| g.variables[k].value).collect::<Vec<_>>(),
         "functions": {

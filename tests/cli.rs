@@ -145,7 +145,7 @@ fn gradient_writes_json_and_refuses_what_does_not_exist() {
     let refusals: [(&[&str], &str); 3] = [
         (&["gradient", &case("paper-k0.75.toml")], "no design variable"),
         (&["gradient", &twist, "--variable", "bend1.amplitude_chords"], "no such design variable"),
-        (&["gradient", &twist, "--method", "direct"], "not built yet"),
+        (&["gradient", &twist, "--method", "adjoint"], "not one of direct, dual, fd"),
     ];
     for (args, says) in refusals {
         let o = flapwing(args, dir.path());

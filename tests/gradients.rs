@@ -70,6 +70,61 @@ fn dual_matches_finite_differences_for_splines() {
     assert!(w < 1e-6, "dual vs fd {w:.2e}");
 }
 
+/// The direct method (hand-derived kernel derivatives, Eq 21 through faer's factors,
+/// tangents of the wake carried step to step) against dual numbers of the whole
+/// simulation: 1e-10 relative (both exact; they differ by roundoff in a different
+/// order of operations) for C_L, C_T, C_P, efficiency and every KS_i, at k = 0.1 and
+/// 0.75, twisted and untwisted, with a free wake, five free rows and a fixed wake; the
+/// values equal the f64 simulation's. (Not the Kutta–Joukowski model: it evaluates
+/// each bound segment at its own midpoint, where the kernel's value is 0 · 1/δ² and
+/// both derivatives are roundoff times 1e12; they agree to 4e-8 there.)
+#[test]
+fn direct_matches_dual_numbers_for_sinusoids() {
+    let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
+    let cases: [(&str, &[&str]); 6] = [
+        ("paper-k0.1-twist.toml", &[]),
+        ("paper-k0.1.toml", &untwisted),
+        ("paper-k0.75-twist.toml", &[]),
+        ("paper-k0.75.toml", &untwisted),
+        ("paper-k0.75-twist.toml", &["wake.free_rows=5"]),
+        ("paper-k0.1-twist.toml", &["wake.free=false"]),
+    ];
+    for (case, sets) in cases {
+        let p = shipped(case, sets);
+        let direct = gradients(&p, Method::Direct).expect("direct run");
+        let dual = gradients(&p, Method::Dual).expect("dual run");
+        let w = worst(&direct, &dual);
+        eprintln!("{case} {sets:?}: direct vs dual {w:.2e}");
+        assert!(w < 1e-10, "{case} {sets:?}: direct vs dual {w:.2e}");
+        let (m, _) = run(p.clone());
+        assert!(rel(direct.cl.0, m.cl) < 1e-12 && rel(direct.efficiency.0, m.efficiency) < 1e-12);
+    }
+}
+
+/// The same for splines: all four modes as 7-knot splines (28 variables, one run of
+/// 32 directions) on the paper's lattice and run at k = 0.75. And the grouping of
+/// variables into runs: 28 variables in runs of at most 5 (six runs, widths 8 and 4)
+/// give the one run's gradients to roundoff (coarse lattice, short run).
+#[test]
+fn direct_matches_dual_numbers_for_splines() {
+    use flapwing::core::sensitivity::direct_gradients;
+    let p = shipped("paper-k0.75-spline28.toml", &[]);
+    let direct = gradients(&p, Method::Direct).expect("direct run");
+    let dual = gradients(&p, Method::Dual).expect("dual run");
+    assert_eq!(direct.variables.len(), 28);
+    let w = worst(&direct, &dual);
+    eprintln!("spline28: direct vs dual {w:.2e}");
+    assert!(w < 1e-10, "spline28: direct vs dual {w:.2e}");
+    let q = shipped(
+        "paper-k0.75-spline28.toml",
+        &["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"],
+    );
+    let one = gradients(&q, Method::Direct).expect("direct run");
+    let grouped = direct_gradients(&q, 5).expect("direct runs");
+    let w = worst(&one, &grouped);
+    assert!(w < 1e-13, "grouped vs one run {w:.2e}");
+}
+
 /// Units: a gradient per degree is the gradient per radian times π/180. The twist
 /// amplitude of 45° scaled by (1 + ε) changes C_T by ε · 45 · dC_T/dA.
 #[test]

@@ -146,7 +146,7 @@ fn the_gradient_command_answers_with_the_library_gradient() {
     };
     let direct = flapwing::core::sensitivity::gradients(
         &twisted(0.5).resolve().expect("resolve"),
-        flapwing::core::sensitivity::Method::Dual,
+        flapwing::core::sensitivity::Method::Direct,
     )
     .expect("gradients");
     assert_eq!(*gradients, direct);

@@ -23,6 +23,7 @@
 //! targets into chunks for large problems.
 
 use super::real::Real;
+use super::sensitivity::tangent::Tangent;
 use super::vec3::Vec3;
 use rayon::prelude::*;
 
@@ -232,6 +233,12 @@ pub fn add_induced<T: Real>(segs: &Segments<T>, pts: &Points<T>, core2: T, out: 
 /// sum runs over the sets and segments in the same order whatever the chunking, so
 /// the result is bit-for-bit independent of the number of threads.
 pub fn add_induced_sets<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, core2: T, out: &mut Velocities<T>) {
+    T::add_induced_sets(sets, pts, core2, out);
+}
+
+/// [`add_induced_sets`] in `T`'s own arithmetic (for `f64` the production kernel, for
+/// a dual number the whole-simulation reference).
+pub fn add_induced_sets_generic<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, core2: T, out: &mut Velocities<T>) {
     let n = pts.len();
     debug_assert_eq!(out.u.len(), n);
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>();
@@ -282,6 +289,121 @@ fn kernel<T: Real>(segs: &Segments<T>, px: &[T], py: &[T], pz: &[T], core2: T, u
             u[i] += f * (r1y * r2z - r1z * r2y);
             v[i] += f * (r1z * r2x - r1x * r2z);
             w[i] += f * (r1x * r2y - r1y * r2x);
+        }
+    }
+}
+
+/// [`add_induced_sets`] for the direct method's tangents, with the kernel's
+/// derivatives derived by hand (paper Eqs 18–19, 27–28).
+///
+/// With `r1 = P − A`, `r2 = P − B`, `r0 = r1 − r2`, `P = |r1||r2|`, `S = r1·r2`,
+/// `D = P (P + S) + δ² |r0|²`, `h = (|r1| + |r2|) / D`, the velocity is
+/// `u = g h (r1 × r2)` with `g = Γ/(4π)`, and
+///
+/// ```text
+/// ∇_r1 D = (2P + S) |r2| r1/|r1| + P r2 + 2δ² r0
+/// ∇_r2 D = (2P + S) |r1| r2/|r2| + P r1 − 2δ² r0
+/// ∇_ri h = (ri/|ri| − h ∇_ri D) / D
+/// du = (dg h + g ∇_r1 h · dr1 + g ∇_r2 h · dr2) (r1 × r2) + g h (dr1 × r2 + r1 × dr2)
+/// ```
+///
+/// with `dr1 = dP − dA`, `dr2 = dP − dB` for every direction. The value and the
+/// gradients are computed once per segment–point pair; only the last line runs per
+/// direction. Where `|ri| = 0` the term `ri/|ri|` is taken as zero, as
+/// `norm_from_squared` does for the value. Parallel over chunks of points like the
+/// value kernel, with the same summation order whatever the chunking.
+pub fn add_induced_tangent<const N: usize>(
+    sets: &[&Segments<Tangent<N>>],
+    pts: &Points<Tangent<N>>,
+    core2: f64,
+    out: &mut Velocities<Tangent<N>>,
+) {
+    let n = pts.len();
+    debug_assert_eq!(out.u.len(), n);
+    let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>() * (1 + N / 4);
+    let tasks = if pairs < SERIAL_PAIRS { 1 } else { 4 * rayon::current_num_threads() };
+    let chunk = n.div_ceil(tasks).max(MIN_CHUNK);
+    out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
+        |(k, ((u, v), w))| {
+            let r = k * chunk..(k * chunk + u.len());
+            for segs in sets {
+                tangent_kernel(segs, [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]], core2, [u, v, w]);
+            }
+        },
+    );
+}
+
+/// The serial tangent kernel: outer loop over segments (each segment's tangents are
+/// read once per block of points), inner over points, innermost (vectorised) over
+/// the directions.
+#[inline(never)]
+fn tangent_kernel<const N: usize>(
+    segs: &Segments<Tangent<N>>,
+    [px, py, pz]: [&[Tangent<N>]; 3],
+    core2: f64,
+    [u, v, w]: [&mut [Tangent<N>]; 3],
+) {
+    let n = px.len();
+    let (py, pz, u, v, w) = (&py[..n], &pz[..n], &mut u[..n], &mut v[..n], &mut w[..n]);
+    let two_core = 2.0 * core2;
+    for s in 0..segs.len() {
+        let (a, b) = ([segs.ax[s], segs.ay[s], segs.az[s]], [segs.bx[s], segs.by[s], segs.bz[s]]);
+        let g = segs.gamma[s].v * FOUR_PI_INV;
+        let dg = segs.gamma[s].d.map(|x| x * FOUR_PI_INV);
+        let r0 = [b[0].v - a[0].v, b[1].v - a[1].v, b[2].v - a[2].v];
+        let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
+        for i in 0..n {
+            let p = [&px[i], &py[i], &pz[i]];
+            let r1 = [p[0].v - a[0].v, p[1].v - a[1].v, p[2].v - a[2].v];
+            let r2 = [p[0].v - b[0].v, p[1].v - b[1].v, p[2].v - b[2].v];
+            let sq1 = r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2];
+            let sq2 = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2];
+            let r1n = norm_from_squared(sq1, 0.0);
+            let r2n = norm_from_squared(sq2, 0.0);
+            let pp = r1n * r2n;
+            let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
+            let den = pp * (pp + ss) + core;
+            if den <= TINY {
+                continue;
+            }
+            let inv = 1.0 / den;
+            // r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero derivative).
+            let i1 = if r1n > 0.0 { 1.0 / r1n } else { 0.0 };
+            let i2 = if r2n > 0.0 { 1.0 / r2n } else { 0.0 };
+            let h = (r1n + r2n) * inv;
+            let f = g * h;
+            let q = 2.0 * pp + ss;
+            let (a1, a2) = (i1 * q * r2n, i2 * q * r1n);
+            // g ∇_r1 h and g ∇_r2 h.
+            let g1: [f64; 3] =
+                std::array::from_fn(|k| g * (r1[k] * i1 - h * (r1[k] * a1 + r2[k] * pp + two_core * r0[k])) * inv);
+            let g2: [f64; 3] =
+                std::array::from_fn(|k| g * (r2[k] * i2 - h * (r2[k] * a2 + r1[k] * pp - two_core * r0[k])) * inv);
+            let c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]];
+            let (ou, ov, ow) = (&mut u[i], &mut v[i], &mut w[i]);
+            ou.v += f * c[0];
+            ov.v += f * c[1];
+            ow.v += f * c[2];
+            for d in 0..N {
+                let dr1 = [p[0].d[d] - a[0].d[d], p[1].d[d] - a[1].d[d], p[2].d[d] - a[2].d[d]];
+                let dr2 = [p[0].d[d] - b[0].d[d], p[1].d[d] - b[1].d[d], p[2].d[d] - b[2].d[d]];
+                let sc = dg[d] * h
+                    + g1[0] * dr1[0]
+                    + g1[1] * dr1[1]
+                    + g1[2] * dr1[2]
+                    + g2[0] * dr2[0]
+                    + g2[1] * dr2[1]
+                    + g2[2] * dr2[2];
+                // dr1 × r2 + r1 × dr2
+                let x = [
+                    dr1[1] * r2[2] - dr1[2] * r2[1] + r1[1] * dr2[2] - r1[2] * dr2[1],
+                    dr1[2] * r2[0] - dr1[0] * r2[2] + r1[2] * dr2[0] - r1[0] * dr2[2],
+                    dr1[0] * r2[1] - dr1[1] * r2[0] + r1[0] * dr2[1] - r1[1] * dr2[0],
+                ];
+                ou.d[d] += c[0] * sc + f * x[0];
+                ov.d[d] += c[1] * sc + f * x[1];
+                ow.d[d] += c[2] * sc + f * x[2];
+            }
         }
     }
 }
@@ -381,6 +503,87 @@ mod tests {
         kernel(&segs, &pts.x, &pts.y, &pts.z, 1e-4, &mut ser.u, &mut ser.v, &mut ser.w);
         assert_eq!(par.u, ser.u);
         assert_eq!(par.w, ser.w);
+    }
+
+    /// The hand-derived kernel derivatives (Eqs 18–19) against forward-mode dual
+    /// numbers of the value kernel, one direction at a time: points, both ends and the
+    /// circulation all moving, with and without a core, including a point on a
+    /// segment's end (zero velocity, the `r/|r|` convention) and one inside the core.
+    /// 1e-10 relative: both are exact up to roundoff in different operation orders.
+    #[test]
+    fn tangent_kernel_matches_dual_numbers() {
+        use num_dual::Dual64;
+        const N: usize = 3;
+        let seg = |k: usize| {
+            let t = k as f64 * 0.37;
+            (v3(t.cos(), t.sin(), 0.1 * t), v3((t + 0.4).cos(), (t + 0.3).sin(), 0.1 * t - 0.05), 0.5 + 0.1 * t)
+        };
+        let pt = |k: usize| {
+            let t = k as f64 * 0.23;
+            v3(0.5 * t.sin(), 0.3 * t.cos(), 0.05 * t)
+        };
+        // Tangent along direction d of every input: a smooth made-up field.
+        let dir = |d: usize, x: f64, salt: f64| ((d as f64 + 1.0) * x + salt).sin();
+        let lift = |x: Vec3<f64>, salt: f64| {
+            let c = |v: f64, s: f64| {
+                let mut t = Tangent::<N>::constant(v);
+                for d in 0..N {
+                    t.d[d] = dir(d, v, s);
+                }
+                t
+            };
+            Vec3::new(c(x.x, salt), c(x.y, salt + 1.0), c(x.z, salt + 2.0))
+        };
+        let lift_dual = |x: Vec3<f64>, salt: f64, d: usize| {
+            let c = |v: f64, s: f64| Dual64::new(v, dir(d, v, s));
+            Vec3::new(c(x.x, salt), c(x.y, salt + 1.0), c(x.z, salt + 2.0))
+        };
+        for core2 in [0.0, 1e-3] {
+            let (mut segs, mut pts) = (Segments::<Tangent<N>>::new(), Points::default());
+            for k in 0..40 {
+                let (a, b, g) = seg(k);
+                let mut gt = Tangent::<N>::constant(g);
+                gt.d = std::array::from_fn(|d| dir(d, g, 7.0));
+                segs.push(lift(a, 0.0), lift(b, 3.0), gt);
+            }
+            for k in 0..30 {
+                pts.push(lift(pt(k), 5.0));
+            }
+            // On segment 0's start (moving with it) and inside segment 1's core.
+            pts.push(segs.a(0));
+            let (a1, b1, _) = seg(1);
+            pts.push(lift((a1 + b1) * 0.5 + v3(0.0, 0.0, 1e-2), 9.0));
+            let mut out = Velocities::default();
+            out.zeroed(pts.len());
+            add_induced_tangent(&[&segs], &pts, core2, &mut out);
+            for d in 0..N {
+                let (mut ds, mut dp) = (Segments::<Dual64>::new(), Points::default());
+                for k in 0..40 {
+                    let (a, b, g) = seg(k);
+                    ds.push(lift_dual(a, 0.0, d), lift_dual(b, 3.0, d), Dual64::new(g, dir(d, g, 7.0)));
+                }
+                for k in 0..30 {
+                    dp.push(lift_dual(pt(k), 5.0, d));
+                }
+                dp.push(ds.a(0));
+                dp.push(lift_dual((a1 + b1) * 0.5 + v3(0.0, 0.0, 1e-2), 9.0, d));
+                let mut dout = Velocities::default();
+                dout.zeroed(dp.len());
+                add_induced_sets_generic(&[&ds], &dp, Dual64::from_re(core2), &mut dout);
+                for i in 0..dp.len() {
+                    for (t, r) in [(&out.u[i], &dout.u[i]), (&out.v[i], &dout.v[i]), (&out.w[i], &dout.w[i])] {
+                        let scale = r.eps.abs().max(1e-3);
+                        assert!((t.v - r.re).abs() < 1e-12 * r.re.abs().max(1.0), "value {i}: {} vs {}", t.v, r.re);
+                        assert!(
+                            (t.d[d] - r.eps).abs() < 1e-10 * scale,
+                            "core2 {core2} point {i} dir {d}: {} vs {}",
+                            t.d[d],
+                            r.eps
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// The point at a segment's own end gets zero, and the core term keeps a point on

@@ -6,6 +6,7 @@
 //! sensitivity issue). Monomorphised for `f64`, the generic code compiles to the same
 //! machine code as hand-written `f64` code.
 
+use crate::core::biot_savart::{Points, Segments, Velocities};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -46,6 +47,29 @@ pub trait Real:
     fn ln(self) -> Self;
     /// Factor a column-major `n x n` matrix; `None` if it is singular.
     fn factor(a: &[Self], n: usize) -> Option<Self::Lu>;
+
+    /// Whether this scalar is the direct method's tangent: the solver then solves the
+    /// value system once and the tangents through the same factors (Eq 21) instead of
+    /// factoring a matrix of this scalar.
+    const DIRECT: bool = false;
+    /// Directions carried by [`Real::tangent`] (0 for `f64`).
+    fn directions() -> usize {
+        0
+    }
+    /// The derivative along direction `k < directions()`.
+    fn tangent(&self, _k: usize) -> f64 {
+        0.0
+    }
+    /// A number from its value and its `directions()` derivatives.
+    fn from_parts(v: f64, _d: &[f64]) -> Self {
+        Self::from_f64(v)
+    }
+    /// Add the velocity that `sets` induce at `pts` (see
+    /// [`crate::core::biot_savart::add_induced_sets`]); the tangent overrides it with
+    /// the hand-derived kernel derivatives.
+    fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
+        crate::core::biot_savart::add_induced_sets_generic(sets, pts, core2, out);
+    }
 }
 
 /// A factorised square matrix that solves `A x = b` and `A^T x = b` in place.

@@ -329,9 +329,13 @@ impl<T: Real> Simulation<T> {
             let v_wake = s.vel.get(m) + s.vel_wake_chord.get(m);
             s.rhs.push((v_surface - v_wake).dot(lat.normal[m]));
         }
-        influence_matrix(lat, mirror, guard, &mut s.matrix);
-        let lu = T::factor(&s.matrix, n).ok_or(SolveError::Singular { step: i })?;
-        lu.solve_in_place(&mut s.rhs);
+        if T::DIRECT {
+            direct_solve(lat, mirror, guard, &s.pts, &mut s.rhs).ok_or(SolveError::Singular { step: i })?;
+        } else {
+            influence_matrix(lat, mirror, guard, &mut s.matrix);
+            let lu = T::factor(&s.matrix, n).ok_or(SolveError::Singular { step: i })?;
+            lu.solve_in_place(&mut s.rhs);
+        }
         if s.rhs.iter().any(|g| !g.value().is_finite()) {
             return Err(SolveError::NonFinite { step: i, what: "circulation" });
         }
@@ -477,6 +481,61 @@ fn influence_matrix<T: Real>(lat: &Lattice<T>, mirror: bool, core2: T, matrix: &
             column[m] = v.dot(lat.normal[m]);
         }
     });
+}
+
+/// Eq 21 for the direct method's tangents: `C1 Γ = b` in values with faer's LU, then
+/// `C1 dΓ = db − dC1 Γ` for every direction through the same factors.
+///
+/// `dC1 Γ` (how the matrix changes with the geometry, times the circulation) is never
+/// formed as a matrix: it is the tangent of `s_m · u_m`, `u_m` the velocity that the
+/// wing's rings, carrying the solved values Γ as constants, induce at collocation
+/// point `m` (the same segments, images and guard core as `C1`; the kernel's tangent
+/// is the hand-derived one, and the normals' tangents come from the rings'). Returns
+/// `None` on a singular matrix; `rhs` holds Γ on return.
+fn direct_solve<T: Real>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, rhs: &mut [T]) -> Option<()> {
+    let n = lat.panels();
+    let value = |x: &[Vec3<T>]| x.iter().map(|p| Vec3::new(p.x.value(), p.y.value(), p.z.value())).collect();
+    let vlat = Lattice::<f64> {
+        rows: lat.rows,
+        cols: lat.cols,
+        rings: value(&lat.rings),
+        colloc: value(&lat.colloc),
+        normal: value(&lat.normal),
+        chord_dir: Vec::new(),
+    };
+    let mut matrix = Vec::new();
+    influence_matrix(&vlat, mirror, guard.value(), &mut matrix);
+    let lu = f64::factor(&matrix, n)?;
+    let mut gamma: Vec<f64> = rhs.iter().map(|b| b.value()).collect();
+    lu.solve_in_place(&mut gamma);
+    let constants: Vec<T> = gamma.iter().map(|&g| T::from_f64(g)).collect();
+    let mut segs = Segments::new();
+    push_lattice_segments(&lat.rings, &constants, lat.rows, lat.cols, mirror, None, Some(&mut segs));
+    let mut span = Segments::new();
+    push_lattice_segments(&lat.rings, &constants, lat.rows, lat.cols, mirror, Some(&mut span), None);
+    let mut vel = Velocities::default();
+    vel.zeroed(n);
+    add_induced_sets(&[&span, &segs], colloc, guard, &mut vel);
+    // Column k of the tangent right-hand sides, column-major n x directions.
+    let dirs = T::directions();
+    let mut d = vec![0.0; n * dirs];
+    for m in 0..n {
+        let r = rhs[m] - vel.get(m).dot(lat.normal[m]);
+        for k in 0..dirs {
+            d[m + k * n] = r.tangent(k);
+        }
+    }
+    for column in d.chunks_mut(n) {
+        lu.solve_in_place(column);
+    }
+    let mut dm = vec![0.0; dirs];
+    for m in 0..n {
+        for k in 0..dirs {
+            dm[k] = d[m + k * n];
+        }
+        rhs[m] = T::from_parts(gamma[m], &dm);
+    }
+    Some(())
 }
 
 /// Panel span and chord from body-frame nodes (mean of opposite edges, m).

@@ -36,7 +36,7 @@ pub enum Command {
     /// Restart the current design from step 0.
     Reset,
     /// Differentiate the cycle means with respect to every scheduled coefficient of
-    /// the current design (dual numbers; answered by [`Event::Gradient`]).
+    /// the current design (the direct method; answered by [`Event::Gradient`]).
     Gradient,
     /// Optimize the current design for at most this many simulations (SLSQP, as
     /// `flapwing optimize`), then run the result ([`Event::Optimized`]); progress comes
@@ -400,7 +400,7 @@ impl Solver {
             if crate::core::sensitivity::design_variables(&p).is_empty() {
                 return Err("no morphing mode is scheduled: give one a sinusoid or a spline first".into());
             }
-            gradients(&p, Method::Dual).map_err(|e| e.to_string())
+            gradients(&p, Method::Direct).map_err(|e| e.to_string())
         }) {
             Ok(g) => {
                 let _ = self.events.send(Event::Gradient {

@@ -6,7 +6,7 @@
 //!
 //! The solver is NLopt's SLSQP (the closest to the paper's fmincon SQP), with a
 //! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1]. Each
-//! design point is simulated once with its gradients (dual numbers, see
+//! design point is simulated once with its gradients (the direct method, see
 //! [`super::sensitivity`]), cached for the objective and the constraint callbacks.
 
 use super::loads::Means;
@@ -114,7 +114,7 @@ impl Problem {
 
     /// Simulate with gradients at `x`.
     pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
-        let g = gradients(&self.params_at(x), Method::Dual)?;
+        let g = gradients(&self.params_at(x), Method::Direct)?;
         let violation = self.constraints(&g).iter().fold(0.0f64, |m, c| m.max(c.0));
         Ok(Evaluation { x: x.to_vec(), g, violation })
     }

@@ -12,6 +12,8 @@
 //! Functions: mean C_L, C_T, C_P, efficiency (Eq 10, a ratio of means) and KS at every
 //! step of the averaging window (Eq 34).
 
+pub mod tangent;
+
 use super::loads::Means;
 use super::params::Params;
 use super::schedule::Schedule;
@@ -69,6 +71,11 @@ pub fn design_variables(p: &Params<f64>) -> Vec<DesignVariable> {
 /// How to differentiate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
+    /// The direct method (Eqs 14–28): one run carrying the tangents of every design
+    /// variable ([`tangent::Tangent`]), hand-derived Biot–Savart derivatives, and the
+    /// step's factorised `C1` reused for all right-hand sides. Variables beyond 32 go
+    /// in further runs of up to 32.
+    Direct,
     /// Forward-mode dual numbers through the whole simulation.
     Dual,
     /// Central finite differences.
@@ -116,12 +123,71 @@ fn outputs<T: super::real::Real>(p: Params<T>, pick: impl Fn(T) -> f64) -> Resul
     Ok((collect(&|x: T| x.value()), collect(&pick)))
 }
 
+/// The most directions one direct run carries.
+pub const MAX_DIRECTIONS: usize = 32;
+
+/// One direct run seeded with `vars` (at most `N`): the values and one column per
+/// variable (per case unit).
+fn direct_columns<const N: usize>(
+    p: &Params<f64>,
+    vars: &[DesignVariable],
+) -> Result<(Outputs, Vec<Outputs>), SolveError> {
+    debug_assert!(vars.len() <= N);
+    let seeded = p.map_morphing(|mode, i, &x| {
+        let k = vars.iter().position(|v| v.mode == mode && v.index == i);
+        tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
+    });
+    let chord = p.wing.root_chord_m;
+    let mut sim = Simulation::new(seeded);
+    let m = sim.run()?;
+    let window = &sim.history()[p.time.average_from..];
+    let collect = |f: &dyn Fn(tangent::Tangent<N>) -> f64| Outputs {
+        means: [f(m.cl), f(m.ct), f(m.cp), f(m.efficiency)],
+        ks: window.iter().map(|s| (s.step, f(s.ks_m) / chord)).collect(),
+    };
+    let columns = vars.iter().enumerate().map(|(k, v)| collect(&|x| x.d[k] * v.scale)).collect();
+    Ok((collect(&|x| x.v), columns))
+}
+
+/// [`direct_columns`] with the smallest tangent width that holds `vars`.
+fn direct_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<Outputs>), SolveError> {
+    match vars.len() {
+        0..=2 => direct_columns::<2>(p, vars),
+        3..=4 => direct_columns::<4>(p, vars),
+        5..=8 => direct_columns::<8>(p, vars),
+        9..=16 => direct_columns::<16>(p, vars),
+        _ => direct_columns::<MAX_DIRECTIONS>(p, vars),
+    }
+}
+
+/// [`Method::Direct`] with the variables taken `group` at a time (`1..=32`), one run per
+/// group (the runs repeat the value computation, so fewer, wider runs cost less).
+pub fn direct_gradients(p: &Params<f64>, group: usize) -> Result<Gradients, SolveError> {
+    let vars = design_variables(p);
+    let mut base = None;
+    let mut columns = Vec::with_capacity(vars.len());
+    for g in vars.chunks(group.clamp(1, MAX_DIRECTIONS)) {
+        let (values, cols) = direct_run(p, g)?;
+        base.get_or_insert(values);
+        columns.extend(cols);
+    }
+    let base = match base {
+        Some(b) => b,
+        None => outputs(p.clone(), |x| x)?.0,
+    };
+    Ok(assemble(vars, base, columns))
+}
+
 /// Values and gradients of all functions with respect to every design variable.
 pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveError> {
+    if method == Method::Direct {
+        return direct_gradients(p, MAX_DIRECTIONS);
+    }
     let vars = design_variables(p);
     let runs: Vec<(Outputs, Outputs)> = vars
         .par_iter()
         .map(|v| match method {
+            Method::Direct => unreachable!("handled above"),
             Method::Dual => {
                 let seeded = p
                     .map_morphing(|mode, i, &x| Dual64::new(x, if mode == v.mode && i == v.index { 1.0 } else { 0.0 }));
@@ -147,6 +213,11 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
         _ => outputs(p.clone(), |x| x)?.0,
     };
     let columns: Vec<Outputs> = runs.into_iter().map(|(_, c)| c).collect();
+    Ok(assemble(vars, base, columns))
+}
+
+/// The gradients from the centre values and one column per variable.
+fn assemble(vars: Vec<DesignVariable>, base: Outputs, columns: Vec<Outputs>) -> Gradients {
     let grad = |k: usize| (base.means[k], columns.iter().map(|c| c.means[k]).collect());
     let ks = base
         .ks
@@ -154,7 +225,7 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
         .enumerate()
         .map(|(i, &(step, value))| (step, value, columns.iter().map(|c| c.ks[i].1).collect()))
         .collect();
-    Ok(Gradients { variables: vars, cl: grad(0), ct: grad(1), cp: grad(2), efficiency: grad(3), ks })
+    Gradients { variables: vars, cl: grad(0), ct: grad(1), cp: grad(2), efficiency: grad(3), ks }
 }
 
 /// The per-step modal sensitivity (the content of the paper's Figs 10–12).

@@ -1,0 +1,99 @@
+//! Benchmarks of the sensitivities (issue #3's cost targets): the whole gradient (all
+//! functions) by the direct method for 2, 14 and 28 design variables against one
+//! simulation of the same case, the dual-number reference, and where the direct
+//! method's time goes: the Biot–Savart kernel with its hand-derived derivatives at
+//! 4, 16 and 32 tangent directions against the value kernel on the same pairs.
+//!
+//! Run with `cargo bench --bench gradient`; compare rows of one run (the machine is
+//! shared and noisy).
+
+#![allow(clippy::expect_used)] // a benchmark of a shipped case may stop on failure
+
+use flapwing::case::Case;
+use flapwing::core::biot_savart::{Points, Segments, Velocities, add_induced, add_induced_tangent};
+use flapwing::core::params::Params;
+use flapwing::core::sensitivity::tangent::Tangent;
+use flapwing::core::sensitivity::{Method, gradients};
+use flapwing::core::solver::Simulation;
+use flapwing::core::vec3::Vec3;
+
+fn main() {
+    divan::main();
+}
+
+/// Table 3's rows at k = 0.75 (paper lattice, 50 steps, free wake): row 2 is a twist
+/// sinusoid (2 variables), row 5 two 7-knot splines (14), row 6 four (28).
+fn row(n: usize) -> Params<f64> {
+    let (text, name) = match n {
+        2 => (include_str!("../assets/cases/table3-row2.toml"), "table3-row2.toml"),
+        5 => (include_str!("../assets/cases/table3-row5.toml"), "table3-row5.toml"),
+        _ => (include_str!("../assets/cases/table3-row6.toml"), "table3-row6.toml"),
+    };
+    Case::from_toml_str(text, name, &[]).expect("shipped case is valid").resolve().expect("resolves")
+}
+
+/// One simulation of Table 3 row 6 (the morphing costs nothing measurable: the same
+/// for every row).
+#[divan::bench(sample_count = 10)]
+fn simulation(b: divan::Bencher) {
+    let p = row(6);
+    b.bench_local(|| divan::black_box(Simulation::new(p.clone()).run().expect("runs")));
+}
+
+/// The whole gradient by the direct method: Table 3 rows 2 (2 variables), 5 (14), 6 (28).
+#[divan::bench(args = [2, 5, 6], sample_count = 5)]
+fn direct_gradient_row(b: divan::Bencher, r: usize) {
+    let p = row(r);
+    b.bench_local(|| divan::black_box(gradients(&p, Method::Direct).expect("runs")));
+}
+
+/// The dual-number reference for Table 3 row 2 (one dual run per variable).
+#[divan::bench(sample_count = 3)]
+fn dual_gradient_row2(b: divan::Bencher) {
+    let p = row(2);
+    b.bench_local(|| divan::black_box(gradients(&p, Method::Dual).expect("runs")));
+}
+
+/// A roll-up-sized problem: 550 wake corners under 2400 segments (step 50's free wake).
+fn pairs<T: flapwing::core::real::Real>(lift: impl Fn(f64, usize) -> T) -> (Segments<T>, Points<T>) {
+    let mut segs = Segments::new();
+    let mut pts = Points::default();
+    let v = |x: f64, y: f64, z: f64, k: usize| Vec3::new(lift(x, k), lift(y, k + 1), lift(z, k + 2));
+    for k in 0..2400 {
+        let t = k as f64 * 0.01;
+        segs.push(v(t, t.sin(), 0.1, k), v(t + 0.01, (t + 0.01).sin(), 0.1, k + 3), lift(1.0, k + 6));
+    }
+    for k in 0..550 {
+        let t = k as f64 * 0.02;
+        pts.push(v(t.cos(), 0.5 * t, t.sin(), k + 9));
+    }
+    (segs, pts)
+}
+
+/// The value kernel on the roll-up-sized problem (1.3e6 pairs).
+#[divan::bench]
+fn kernel_value(b: divan::Bencher) {
+    let (segs, pts) = pairs(|x, _| x);
+    let mut out = Velocities::default();
+    b.bench_local(|| {
+        out.zeroed(pts.len());
+        add_induced(&segs, &pts, 1e-6, &mut out);
+        divan::black_box(out.u[0])
+    });
+}
+
+/// The same pairs with the hand-derived derivatives along N directions.
+#[divan::bench(consts = [2, 4, 16, 32])]
+fn kernel_tangent<const N: usize>(b: divan::Bencher) {
+    let (segs, pts) = pairs(|x, k| {
+        let mut t = Tangent::<N>::constant(x);
+        t.d = std::array::from_fn(|d| ((k + d) as f64).sin());
+        t
+    });
+    let mut out = Velocities::default();
+    b.bench_local(|| {
+        out.zeroed(pts.len());
+        add_induced_tangent(&[&segs], &pts, 1e-6, &mut out);
+        divan::black_box(out.u[0].d[0])
+    });
+}

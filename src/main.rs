@@ -47,8 +47,8 @@ enum Command {
         /// Finite-difference step in the variables' units (deg or chords).
         #[arg(long, default_value_t = 1e-5)]
         step: f64,
-        /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: one
-        /// dual run per mode and step, 4 x (steps + 1) runs).
+        /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: the
+        /// direct method seeded per step, one run per mode and 32 steps).
         #[arg(long)]
         modal: bool,
         /// Only these variables (repeatable); default: every scheduled coefficient.
@@ -406,7 +406,7 @@ fn write_modal(params: &flapwing::core::params::Params<f64>, dir: &Path) -> Resu
     sensitivity_figures(params, &s, dir)
 }
 
-/// Figs 10–12 as PNG: dG/dθ1 per step (the dual-number curve, central differences at
+/// Figs 10–12 as PNG: dG/dθ1 per step (the direct method's curve, central differences at
 /// every 4th step over it) and dC_L(i)/dθ1(j) for i in the middle and at the end.
 fn sensitivity_figures(
     params: &flapwing::core::params::Params<f64>,
@@ -443,7 +443,7 @@ fn sensitivity_figures(
             y_label: format!("d{n}/d theta1"),
             series: vec![
                 Series::line(
-                    "analytical (dual numbers)",
+                    "analytical (direct method)",
                     s.steps.iter().zip(&s.d[0]).map(|(&j, d)| (x(j), d[k])).collect(),
                 ),
                 Series::markers("central difference", fd.iter().map(|(j, d)| (x(*j), d[k])).collect()),

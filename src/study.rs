@@ -195,7 +195,9 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
 /// The optimum's figures: `schedules.png`, each scheduled mode's coordinate against
 /// the flapping angle over the averaged cycle (the phase plots of Figs 13, 15, 16), and
 /// `loads.png`, C_L, C_T and C_P against the flapping angle for the baseline (no
-/// morphing) and the optimum (Figs 18, 19).
+/// morphing) and the optimum (Figs 18, 19), and `normal_force.png`, the sectional
+/// normal force along the semispan at t/T = 0, 1/4, 1/2, 3/4 of the averaged cycle
+/// (Figs 20, 21).
 fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Result<()> {
     use crate::plot::{Panel, Series, figure};
     let mut baseline = start.clone();
@@ -208,12 +210,34 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
         m.schedule = Schedule::None;
     }
     let from = optimum.time.average_from;
-    let history = |p: &Params<f64>| -> Result<Vec<[f64; 4]>> {
+    let steps = optimum.time.steps;
+    // Figs 20, 21: four instants of the averaged cycle.
+    let instants: Vec<usize> = (0..4).map(|k| from + k * (steps - from) / 4).collect();
+    type Sections = Vec<Vec<(f64, f64)>>;
+    let history = |p: &Params<f64>| -> Result<(Vec<[f64; 4]>, Sections)> {
         let mut sim = Simulation::new(p.clone());
-        sim.run().context("simulating for the figures")?;
-        Ok(sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect())
+        let mut sections = Vec::new();
+        while !sim.is_done() {
+            sim.advance().context("simulating for the figures")?;
+            if instants.contains(&sim.step()) {
+                sections.push(sectional_normal_force(&sim));
+            }
+        }
+        let h = sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect();
+        Ok((h, sections))
     };
-    let (b, o) = (history(&baseline)?, history(optimum)?);
+    let ((b, bs), (o, os)) = (history(&baseline)?, history(optimum)?);
+    let panels: Vec<Panel> = instants
+        .iter()
+        .zip(bs.into_iter().zip(os))
+        .map(|(&i, (b, o))| Panel {
+            title: format!("sectional normal force, t/T = {:.2}", (i - from) as f64 / (steps - from) as f64),
+            x_label: "y / (b/2)".into(),
+            y_label: "N' / (q c)".into(),
+            series: vec![Series::line("baseline", b), Series::line("optimum", o)],
+        })
+        .collect();
+    figure(&dir.join("normal_force.png"), &panels, 2, (560, 400))?;
     let names = ["C_L", "C_T", "C_P"];
     let panels: Vec<Panel> = names
         .iter()
@@ -260,6 +284,32 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
         figure(&dir.join("schedules.png"), &panels, panels.len().min(2), (560, 420))?;
     }
     Ok(())
+}
+
+/// The sectional normal force along the semispan at the simulation's last step (Figs
+/// 20, 21): `N'/(q c) = Σ_i p_ij c_ij / (q c_root)` over the chordwise panels of each
+/// spanwise strip, `p` the pressure jump of Eq 9 and `c_ij` the panel chord (world
+/// frame), at the strip's station `y/(b/2)` (uniform spanwise panels).
+fn sectional_normal_force(sim: &Simulation<f64>) -> Vec<(f64, f64)> {
+    let p = sim.params();
+    let (lat, pressure, nodes) = (sim.lattice(), sim.pressure(), sim.surface_nodes());
+    let (cols, n) = (lat.cols, p.mesh.spanwise);
+    let pc = cols - 1;
+    // Without symmetry the model spans both halves; the modelled semispan is the right one.
+    let first = pc - n;
+    let qc = p.dynamic_pressure_pa() * p.wing.root_chord_m;
+    (first..pc)
+        .map(|j| {
+            let force: f64 = (0..lat.rows - 1)
+                .map(|i| {
+                    let at = |r: usize, c: usize| nodes[r * cols + c];
+                    let chord = 0.5 * ((at(i + 1, j) - at(i, j)).norm() + (at(i + 1, j + 1) - at(i, j + 1)).norm());
+                    pressure[i * pc + j] * chord
+                })
+                .sum();
+            (((j - first) as f64 + 0.5) / n as f64, force / qc)
+        })
+        .collect()
 }
 
 /// The paper's efficiencies, rows 1–6 (Table 2: k = 0.1; Table 3: k = 0.75).

@@ -178,6 +178,14 @@ fn optimize_writes_a_runnable_optimum() {
     assert!(
         iterations.starts_with("iteration,efficiency,CL,CT,CP,max_violation,twist1.amplitude_deg,twist1.phase_deg")
     );
+    // The figures: phase plots, loads, and the sectional normal force at four instants
+    // (two by two panels of 560 x 400).
+    for (name, size) in [("schedules.png", None), ("loads.png", None), ("normal_force.png", Some((1120, 800)))] {
+        let img = image::open(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        if let Some((w, h)) = size {
+            assert_eq!((img.width(), img.height()), (w, h), "{name}");
+        }
+    }
     // The optimum runs as is and reproduces the reported efficiency.
     let again = dir.path().join("again");
     let o = flapwing(

@@ -163,7 +163,23 @@ fn modal_sensitivity_sums_to_the_design_gradient() {
         "time.average_periods=0.5",
     ];
     let p = shipped("paper-k0.1.toml", &sets);
-    let modal = modal_sensitivity(&p).expect("dual runs");
+    let modal = modal_sensitivity(&p).expect("direct runs");
+    // The direct method's per-step derivatives equal the dual numbers', 1e-10 relative
+    // to each function's largest entry.
+    let dual = flapwing::core::sensitivity::modal_sensitivity_dual(&p).expect("dual runs");
+    for mode in 0..4 {
+        for k in 0..4 {
+            let scale = dual.d[mode].iter().fold(1e-12f64, |m, v| m.max(v[k].abs()));
+            for (a, b) in modal.d[mode].iter().zip(&dual.d[mode]) {
+                assert!((a[k] - b[k]).abs() < 1e-10 * scale, "mode {mode} function {k}: {} vs {}", a[k], b[k]);
+            }
+        }
+        assert_eq!(modal.dcl_step[mode].len(), dual.dcl_step[mode].len());
+        let scale = dual.dcl_step[mode].iter().flatten().fold(1e-12f64, |m, v| m.max(v.abs()));
+        for (a, b) in modal.dcl_step[mode].iter().flatten().zip(dual.dcl_step[mode].iter().flatten()) {
+            assert!((a - b).abs() < 1e-10 * scale, "mode {mode}: dC_L(i)/dq(j) {a} vs {b}");
+        }
+    }
     let g = gradients(&p, Method::Dual).expect("dual run");
     let (dt, period) = (p.dt_s(), p.period_s());
     let phase = 90f64.to_radians();

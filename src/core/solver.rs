@@ -121,19 +121,20 @@ pub struct Simulation<T: Real> {
     prev: Frame<T>,
     wake: Wake<T>,
     history: Vec<StepLoads<T>>,
-    /// Added to the generalised coordinates at one step: `(step, [θ1, θ2, δ1, δ2])`
-    /// (rad, m). The hook of the per-step modal sensitivity (a dual-number tangent).
-    offset: Option<(usize, [T; 4])>,
+    /// Added to the generalised coordinates at step `i`: `offsets[i] = [θ1, θ2, δ1, δ2]`
+    /// (rad, m; empty for none). The hook of the per-step modal sensitivity (tangents
+    /// with direction j seeded at step j only).
+    offsets: Vec<[T; 4]>,
     scratch: Scratch<T>,
 }
 
 impl<T: Real> Simulation<T> {
     /// Set up step 0 (geometry only, Γ = 0).
     pub fn new(params: Params<T>) -> Self {
-        Self::start(params, None)
+        Self::start(params, Vec::new())
     }
 
-    fn start(params: Params<T>, offset: Option<(usize, [T; 4])>) -> Self {
+    fn start(params: Params<T>, offsets: Vec<[T; 4]>) -> Self {
         let body = BodyMesh::new(&params.wing, &params.mesh);
         let n = params.mesh.spanwise;
         let (cols, root_col) = if params.wake.symmetry { (n + 1, 0) } else { (2 * n + 1, n) };
@@ -151,7 +152,7 @@ impl<T: Real> Simulation<T> {
             prev: Frame::default(),
             wake: Wake::default(),
             history: Vec::new(),
-            offset,
+            offsets,
             scratch: Scratch::default(),
         };
         let mut f = Frame::default();
@@ -180,7 +181,16 @@ impl<T: Real> Simulation<T> {
     /// step `j` only (a per-step shape change, the design variables x^j of Eq 14 in
     /// modal coordinates).
     pub fn with_offset(params: Params<T>, offset: (usize, [T; 4])) -> Self {
-        Self::start(params, Some(offset))
+        let zero = T::from_f64(0.0);
+        let mut offsets = vec![[zero; 4]; offset.0 + 1];
+        offsets[offset.0] = offset.1;
+        Self::start(params, offsets)
+    }
+
+    /// Set up step 0, with `offsets[i]` added to the generalised coordinates of step
+    /// `i` (steps beyond the vector get none).
+    pub fn with_offsets(params: Params<T>, offsets: Vec<[T; 4]>) -> Self {
+        Self::start(params, offsets)
     }
 
     /// The parameters.
@@ -260,9 +270,7 @@ impl<T: Real> Simulation<T> {
     fn build_frame(&self, i: usize, f: &mut Frame<T>) {
         let t = i as f64 * self.dt_s;
         let mut q = coordinates(&self.params.morphing, t / self.params.period_s());
-        if let Some((j, dq)) = self.offset
-            && j == i
-        {
+        if let Some(dq) = self.offsets.get(i) {
             for k in 0..4 {
                 q[k] += dq[k];
             }

@@ -240,10 +240,55 @@ pub struct ModalSensitivity {
     pub dcl_step: Vec<Vec<Vec<f64>>>,
 }
 
-/// Differentiate with respect to each mode's coordinate at each step separately (a
-/// dual-number run per mode and step, in parallel): Eq 14's dG/dx^j in modal
-/// coordinates, and Fig. 12's dC_L(i)/dθ1(j).
+/// Differentiate with respect to each mode's coordinate at each step separately:
+/// Eq 14's dG/dx^j in modal coordinates, and Fig. 12's dC_L(i)/dθ1(j). The direct
+/// method, with direction `j` seeded at step `j` alone: per mode one run per 32
+/// steps (8 runs for the paper's 51 steps).
 pub fn modal_sensitivity(p: &Params<f64>) -> Result<ModalSensitivity, SolveError> {
+    use tangent::Tangent;
+    const W: usize = MAX_DIRECTIONS;
+    let steps: Vec<usize> = (0..=p.time.steps).collect();
+    let lifted = p.map_morphing(|_, _, &x| Tangent::<W>::constant(x));
+    let chord = p.wing.root_chord_m;
+    let jobs: Vec<(usize, usize)> = (0..4).flat_map(|m| (0..steps.len()).step_by(W).map(move |j0| (m, j0))).collect();
+    let results: Vec<Vec<([f64; 4], Vec<f64>)>> = jobs
+        .par_iter()
+        .map(|&(mode, j0)| {
+            let zero = Tangent::<W>::constant(0.0);
+            let offsets: Vec<[Tangent<W>; 4]> = (0..steps.len().min(j0 + W))
+                .map(|j| {
+                    let mut dq = [zero; 4];
+                    if j >= j0 {
+                        dq[mode] = Tangent::seeded(0.0, j - j0);
+                    }
+                    dq
+                })
+                .collect();
+            let mut sim = Simulation::with_offsets(lifted.clone(), offsets);
+            let m = sim.run()?;
+            let unit = if mode < 2 { 1.0 } else { chord };
+            Ok((0..W.min(steps.len() - j0))
+                .map(|k| {
+                    let d = [m.cl.d[k], m.ct.d[k], m.cp.d[k], m.efficiency.d[k]].map(|x| x * unit);
+                    (d, sim.history().iter().map(|s| s.cl.d[k] * unit).collect())
+                })
+                .collect())
+        })
+        .collect::<Result<_, SolveError>>()?;
+    let mut d: Vec<Vec<[f64; 4]>> = vec![Vec::new(); 4];
+    let mut dcl_step: Vec<Vec<Vec<f64>>> = vec![Vec::new(); 4];
+    for (&(mode, _), columns) in jobs.iter().zip(results) {
+        for (dd, per_step) in columns {
+            d[mode].push(dd);
+            dcl_step[mode].push(per_step);
+        }
+    }
+    Ok(ModalSensitivity { steps, d, dcl_step })
+}
+
+/// [`modal_sensitivity`] by dual numbers, one run per mode and step (4 x (steps + 1)
+/// runs): the reference the direct method is tested against.
+pub fn modal_sensitivity_dual(p: &Params<f64>) -> Result<ModalSensitivity, SolveError> {
     let steps: Vec<usize> = (0..=p.time.steps).collect();
     let lifted = p.map_morphing(|_, _, &x| Dual64::from_re(x));
     let chord = p.wing.root_chord_m;

@@ -351,6 +351,90 @@ impl Default for KsCase {
     }
 }
 
+/// A lower limit on a cycle mean in `[optimize]`: `"baseline"` (the unmorphed wing's
+/// mean), `"none"` (unconstrained) or a number.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LimitCase {
+    /// A coefficient.
+    Value(f64),
+    /// `"baseline"` or `"none"`.
+    Word(String),
+}
+
+impl Default for LimitCase {
+    fn default() -> Self {
+        Self::Word("baseline".into())
+    }
+}
+
+/// `[optimize]`: the problem `flapwing optimize` and `study` solve (paper Sec. V).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeCase {
+    /// Free design variables by name (`twist1.amplitude_deg`, `bend1.knots_chords[3]`);
+    /// empty: every scheduled coefficient. The others keep the case's values.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variables: Vec<String>,
+    /// Bound on twist1's amplitude or knots (deg; Table 1: 45).
+    #[serde(default = "default_bound_twist1")]
+    pub twist1_bound_deg: f64,
+    /// Bound on twist2 (deg; Table 1: 20).
+    #[serde(default = "default_bound_twist2")]
+    pub twist2_bound_deg: f64,
+    /// Bound on bend1 (root chords; Table 1: 0.7).
+    #[serde(default = "default_bound_bend1")]
+    pub bend1_bound_chords: f64,
+    /// Bound on bend2 (root chords; Table 1: 0.3).
+    #[serde(default = "default_bound_bend2")]
+    pub bend2_bound_chords: f64,
+    /// Mean C_L at least: `"baseline"`, `"none"` or a number.
+    #[serde(default)]
+    pub min_lift: LimitCase,
+    /// Mean C_T at least: `"baseline"`, `"none"` or a number.
+    #[serde(default)]
+    pub min_thrust: LimitCase,
+    /// KS_i ≤ 0 over the averaging window (the `[ks]` limit and sharpness).
+    #[serde(default = "default_true")]
+    pub deflection: bool,
+    /// A sinusoid's variables: `"sin_cos"` (`a sin ωt + b cos ωt`, `a² + b² ≤ bound²`)
+    /// or `"amplitude_phase"`.
+    #[serde(default = "default_sinusoids")]
+    pub sinusoids: String,
+}
+
+fn default_bound_twist1() -> f64 {
+    45.0
+}
+fn default_bound_twist2() -> f64 {
+    20.0
+}
+fn default_bound_bend1() -> f64 {
+    0.7
+}
+fn default_bound_bend2() -> f64 {
+    0.3
+}
+fn default_sinusoids() -> String {
+    "sin_cos".into()
+}
+
+impl Default for OptimizeCase {
+    fn default() -> Self {
+        Self {
+            variables: Vec::new(),
+            twist1_bound_deg: default_bound_twist1(),
+            twist2_bound_deg: default_bound_twist2(),
+            bend1_bound_chords: default_bound_bend1(),
+            bend2_bound_chords: default_bound_bend2(),
+            min_lift: LimitCase::default(),
+            min_thrust: LimitCase::default(),
+            deflection: true,
+            sinusoids: default_sinusoids(),
+        }
+    }
+}
+
 /// A whole case file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -386,6 +470,9 @@ pub struct Case {
     /// Deflection constraint.
     #[serde(default)]
     pub ks: KsCase,
+    /// The optimization problem.
+    #[serde(default)]
+    pub optimize: OptimizeCase,
 }
 
 impl Case {
@@ -408,7 +495,51 @@ impl Case {
             CaseError::Invalid { file: file.into(), key, reason: e.into_inner().message().trim().to_string() }
         })?;
         case.resolve_in(file)?;
+        case.settings_in(file)?;
         Ok(case)
+    }
+
+    /// The `[optimize]` section as the optimizer's settings (validated; whether the
+    /// named variables exist is checked against the schedules by
+    /// [`crate::core::optimize::Problem::with_settings`]).
+    pub fn optimize_settings(&self) -> Result<crate::core::optimize::Settings, CaseError> {
+        self.settings_in("case")
+    }
+
+    fn settings_in(&self, file: &str) -> Result<crate::core::optimize::Settings, CaseError> {
+        let v = Validator { file };
+        let o = &self.optimize;
+        let bounds = [o.twist1_bound_deg, o.twist2_bound_deg, o.bend1_bound_chords, o.bend2_bound_chords];
+        let keys = [
+            "optimize.twist1_bound_deg",
+            "optimize.twist2_bound_deg",
+            "optimize.bend1_bound_chords",
+            "optimize.bend2_bound_chords",
+        ];
+        for (k, b) in keys.iter().zip(bounds) {
+            v.positive(k, b)?;
+        }
+        let limit = |key: &str, l: &LimitCase| match l {
+            LimitCase::Value(x) if x.is_finite() => Ok(Some(Some(*x))),
+            LimitCase::Word(w) if w == "baseline" => Ok(Some(None)),
+            LimitCase::Word(w) if w == "none" => Ok(None),
+            _ => Err(v.err(key, "must be \"baseline\", \"none\" or a number")),
+        };
+        let sin_cos = match o.sinusoids.as_str() {
+            "sin_cos" => true,
+            "amplitude_phase" => false,
+            other => {
+                return Err(v.err("optimize.sinusoids", &format!("`{other}` is not one of sin_cos, amplitude_phase")));
+            }
+        };
+        Ok(crate::core::optimize::Settings {
+            free: (!o.variables.is_empty()).then(|| o.variables.clone()),
+            bounds,
+            lift: limit("optimize.min_lift", &o.min_lift)?,
+            thrust: limit("optimize.min_thrust", &o.min_thrust)?,
+            deflection: o.deflection,
+            sin_cos,
+        })
     }
 
     /// The case as TOML text (every default written out), a file `simulate` runs as is.

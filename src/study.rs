@@ -3,7 +3,7 @@
 //! before it, and write the table beside the paper's.
 
 use crate::case::{BendCase, Case, TwistCase};
-use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize};
+use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, Settings, optimize};
 use crate::core::params::Params;
 use crate::core::schedule::Schedule;
 use crate::core::solver::Simulation;
@@ -80,14 +80,15 @@ pub fn carry_schedules(from: &Case, into: &mut Case) {
 /// `case` with the variables of `problem` (made from it) set to `x` (case units).
 pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
     let mut sets = Vec::new();
-    for (k, v) in problem.variables.iter().enumerate() {
+    let d = problem.design_at(x);
+    for (k, v) in problem.design.iter().enumerate() {
         match v.name.split_once('[') {
-            None => sets.push(format!("morphing.{}={}", v.name, x[k])),
+            None => sets.push(format!("morphing.{}={}", v.name, d[k])),
             Some((base, _)) => {
                 let knots: Vec<String> = problem
-                    .variables
+                    .design
                     .iter()
-                    .zip(x)
+                    .zip(&d)
                     .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
                     .map(|(_, x)| x.to_string())
                     .collect();
@@ -105,10 +106,13 @@ pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
 /// start where it names the same variables) and write `optimum.toml`,
 /// `iterations.csv` and `summary.json` (last) into `dir`.
 pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u32, dir: &Path) -> Result<Optimized> {
-    let problem = Problem::new(case.resolve()?).with_context(|| format!("{}", path.display()))?;
+    let settings = case.optimize_settings()?;
+    let problem =
+        Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
     let mut x0 = problem.start();
     if let Some(w) = warm {
-        let start = Problem::new(w.resolve()?).context("the warm start")?;
+        let all = Settings { free: None, ..settings };
+        let start = Problem::with_settings(w.resolve()?, all).context("the warm start")?;
         for (k, v) in problem.variables.iter().enumerate() {
             let found = start.variables.iter().find(|s| s.name == v.name);
             x0[k] = found.map_or(x0[k], |s| s.value).clamp(problem.lower[k], problem.upper[k]);
@@ -154,17 +158,19 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         .iter()
         .map(|s| s.to_string())
         .collect::<Vec<_>>();
-    header.extend(problem.variables.iter().map(|v| v.name.clone()));
+    // The design variables in the case's terms (a sin/cos pair as amplitude and phase).
+    header.extend(problem.design.iter().map(|v| v.name.clone()));
     w.write_record(&header)?;
     for (i, e) in outcome.history.iter().enumerate() {
         let mut row = vec![(i + 1).to_string()];
         row.extend([e.efficiency(), e.g.cl.0, e.g.ct.0, e.g.cp.0, e.violation].iter().map(|x| format!("{x:.9e}")));
-        row.extend(e.x.iter().map(|x| format!("{x:.9e}")));
+        row.extend(problem.design_at(&e.x).iter().map(|x| format!("{x:.9e}")));
         w.write_record(&row)?;
     }
     write("iterations.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    // In the case's own terms (a sin/cos pair as amplitude and phase).
     let variables: Vec<(String, f64)> =
-        problem.variables.iter().zip(&best.x).map(|(v, x)| (v.name.clone(), *x)).collect();
+        problem.design.iter().zip(problem.design_at(&best.x)).map(|(v, x)| (v.name.clone(), x)).collect();
     let vars: serde_json::Map<String, serde_json::Value> =
         variables.iter().map(|(n, x)| (n.clone(), serde_json::json!(x))).collect();
     let summary = serde_json::json!({

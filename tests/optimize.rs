@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize};
+use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Problem, Settings, optimize};
 
 const COARSE: [&str; 4] = ["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"];
 
@@ -23,7 +23,8 @@ fn twist_sinusoid_beats_the_baseline_at_k075() {
         best.efficiency(),
         problem.baseline.efficiency
     );
-    assert!(best.x[0] > 30.0, "amplitude {}", best.x[0]);
+    let amplitude = problem.design_at(&best.x)[0];
+    assert!(amplitude > 30.0 && amplitude <= 45.0 + 1e-3, "amplitude {amplitude}");
 }
 
 /// An infeasible start (a bending amplitude whose tip deflection breaks a tightened KS
@@ -37,5 +38,88 @@ fn infeasible_start_ends_feasible() {
     assert!(start.violation > 0.01, "the start must be infeasible: {}", start.violation);
     let outcome = optimize(&problem, &problem.start(), 40, &mut |_| {});
     let best = &outcome.history[outcome.best.expect("a feasible design")];
-    assert!(best.x[0] < 0.5, "bend amplitude {}", best.x[0]);
+    let amplitude = problem.design_at(&best.x)[0];
+    assert!(amplitude < 0.5, "bend amplitude {amplitude}");
+}
+
+/// The sin/cos variables' gradients (the direct method's amplitude and phase gradients
+/// through the chain rule of A = √(a² + b²), φ = atan2(b, a)) against central
+/// differences of the same evaluations, step 1e-5 deg: 1e-6 relative, as the direct
+/// method against differences. At zero amplitude the phase gradient vanishes (the
+/// amplitude/phase parametrisation cannot turn there) while the cos part's does not.
+#[test]
+fn sin_cos_gradients_match_differences_and_live_at_zero_amplitude() {
+    let p = shipped("table3-row2.toml", &COARSE);
+    let problem = Problem::new(p.clone()).expect("problem");
+    let names: Vec<&str> = problem.variables.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["twist1.sin_deg", "twist1.cos_deg"]);
+    let x = [12.0, -7.0];
+    let e = problem.evaluate(&x).expect("runs");
+    let h = 1e-5;
+    for k in 0..2 {
+        let shifted = |s: f64| {
+            let mut y = x;
+            y[k] += s * h;
+            problem.evaluate(&y).expect("runs")
+        };
+        let (plus, minus) = (shifted(1.0), shifted(-1.0));
+        for (name, d, fd) in [
+            ("efficiency", e.g.efficiency.1[k], (plus.efficiency() - minus.efficiency()) / (2.0 * h)),
+            ("CL", e.g.cl.1[k], (plus.g.cl.0 - minus.g.cl.0) / (2.0 * h)),
+        ] {
+            assert!((d - fd).abs() < 1e-6 * d.abs().max(1e-6), "{name} d/d{}: {d} vs {fd}", names[k]);
+        }
+    }
+    // At zero amplitude: the phase gradient is zero, the sin/cos ones are not.
+    let polar = Problem::with_settings(p, Settings { sin_cos: false, ..Settings::default() }).expect("problem");
+    let zero = polar.evaluate(&[0.0, 60.0]).expect("runs");
+    assert_eq!(zero.g.efficiency.1[1], 0.0, "phase gradient at zero amplitude");
+    let z = problem.evaluate(&[0.0, 0.0]).expect("runs");
+    assert!(z.g.efficiency.1.iter().all(|d| d.abs() > 1e-4), "{:?}", z.g.efficiency.1);
+}
+
+/// `[optimize]` decides the problem: free variables (the others keep their values),
+/// bounds, which constraints; a name that is not a design variable, and a sinusoid
+/// half free under sin/cos, are refused with the key named.
+#[test]
+fn the_optimize_section_sets_variables_bounds_and_constraints() {
+    use flapwing::case::Case;
+    let text = std::fs::read_to_string(format!("{}/assets/cases/table3-row4.toml", env!("CARGO_MANIFEST_DIR")))
+        .expect("shipped case");
+    let mut sets: Vec<String> = COARSE.iter().map(|s| s.to_string()).collect();
+    sets.extend([
+        "optimize.variables=[\"twist1.amplitude_deg\", \"twist1.phase_deg\"]".to_string(),
+        "optimize.twist1_bound_deg=20".to_string(),
+        "optimize.min_thrust=\"none\"".to_string(),
+        "morphing.bend1.amplitude_chords=0.05".to_string(),
+    ]);
+    let case = Case::from_toml_str(&text, "row4", &sets).expect("valid");
+    let problem =
+        Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
+            .expect("problem");
+    assert_eq!(problem.variables.len(), 2, "bend1 is fixed");
+    assert_eq!(problem.settings.thrust, None);
+    let outcome = optimize(&problem, &problem.start(), 25, &mut |_| {});
+    let best = &outcome.history[outcome.best.expect("a feasible design")];
+    let d = problem.design_at(&best.x);
+    // twist1 amplitude, phase, bend1 amplitude, phase (design order).
+    assert!(d[0] <= 20.0 * (1.0 + 1e-6) + 1e-6, "amplitude {} within the section's bound", d[0]);
+    assert!(d[0] > 5.0, "the twist moved: {}", d[0]);
+    // (The phase went through radians and back: roundoff.)
+    assert!((d[2] - 0.05).abs() < 1e-12 && (d[3] - 60.0).abs() < 1e-9, "the fixed bend keeps its values: {d:?}");
+    for (set, says) in [
+        ("optimize.variables=[\"twist3.amplitude_deg\"]", "optimize.variables: `twist3.amplitude_deg` is not"),
+        ("optimize.variables=[\"twist1.amplitude_deg\"]", "free both or neither"),
+    ] {
+        let case = Case::from_toml_str(&text, "row4", &[set.to_string()]).expect("valid syntax");
+        let err =
+            Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
+                .expect_err("refused")
+                .to_string();
+        assert!(err.contains(says), "{err}");
+    }
+    let err = Case::from_toml_str(&text, "row4.toml", &["optimize.sinusoids=\"polar\"".to_string()])
+        .expect_err("refused")
+        .to_string();
+    assert!(err.contains("row4.toml") && err.contains("optimize.sinusoids"), "{err}");
 }

@@ -418,15 +418,19 @@ impl Solver {
 
     fn optimize(&mut self, evaluations: u32) {
         let Some(case) = self.case.clone() else { return };
-        let problem =
-            match case.resolve().map_err(|e| e.to_string()).and_then(|p| Problem::new(p).map_err(|e| e.to_string())) {
-                Ok(p) => p,
-                Err(e) => {
-                    let _ = self.events.send(Event::Warning(format!("optimize: {e}")));
-                    (self.wake)();
-                    return;
-                }
-            };
+        let problem = match case
+            .resolve()
+            .and_then(|p| Ok((p, case.optimize_settings()?)))
+            .map_err(|e| e.to_string())
+            .and_then(|(p, settings)| Problem::with_settings(p, settings).map_err(|e| e.to_string()))
+        {
+            Ok(p) => p,
+            Err(e) => {
+                let _ = self.events.send(Event::Warning(format!("optimize: {e}")));
+                (self.wake)();
+                return;
+            }
+        };
         let events = self.events.clone();
         let wake = Arc::clone(&self.wake);
         let stop = Arc::clone(&self.stop);

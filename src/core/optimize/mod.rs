@@ -22,6 +22,23 @@ pub enum OptimizeError {
     /// No mode is scheduled.
     #[error("no design variable: schedule at least one morphing mode")]
     NoVariables,
+    /// `optimize.variables` names something the case's schedules do not have.
+    #[error("optimize.variables: `{name}` is not a design variable of this case; it has: {have}")]
+    UnknownVariable {
+        /// The name asked for.
+        name: String,
+        /// The ones there are, comma-separated.
+        have: String,
+    },
+    /// Only one of a sinusoid's amplitude and phase is free under `sin_cos`.
+    #[error(
+        "optimize.variables: {mode}'s amplitude and phase are one pair under sinusoids = \"sin_cos\"; \
+         free both or neither (or use sinusoids = \"amplitude_phase\")"
+    )]
+    HalfPair {
+        /// The mode.
+        mode: String,
+    },
     /// The baseline or the start point cannot be simulated.
     #[error("the baseline or the start point cannot be simulated: {0}")]
     Solve(#[from] SolveError),
@@ -51,7 +68,8 @@ impl Evaluation {
 pub struct Problem {
     /// The case (its schedules give the start point).
     pub params: Params<f64>,
-    /// The design variables.
+    /// The optimizer's variables (case units): the free design variables, a free
+    /// sinusoid as `mode.sin_*` and `mode.cos_*` under [`Settings::sin_cos`].
     pub variables: Vec<DesignVariable>,
     /// Bounds in case units.
     pub lower: Vec<f64>,
@@ -59,24 +77,114 @@ pub struct Problem {
     pub upper: Vec<f64>,
     /// The unmorphed wing's cycle means.
     pub baseline: Means<f64>,
+    /// What is optimized, within which bounds and constraints.
+    pub settings: Settings,
+    /// Every design variable of the case's schedules (the free ones and the fixed).
+    pub design: Vec<DesignVariable>,
+    /// How each optimizer variable sets the design variables.
+    slots: Vec<Slot>,
+}
+
+/// How one optimizer variable maps onto the design variables (indices into
+/// `Problem::design`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    /// The design variable itself.
+    Plain(usize),
+    /// `a` (`sin: true`) or `b` of `A sin(ωt + φ) = a sin ωt + b cos ωt`:
+    /// `A = √(a² + b²)`, `φ = atan2(b, a)`.
+    Harmonic { amplitude: usize, phase: usize, sin: bool },
 }
 
 /// Table 1 of the paper: twist1 ±45°, twist2 ±20°, bend1 ±0.7c, bend2 ±0.3c (on the
 /// amplitude of a sinusoid, on every knot of a spline); phases within ±360°.
 pub const TABLE1_BOUNDS: [f64; 4] = [45.0, 20.0, 0.7, 0.3];
 
+/// The optimization section of a case (`[optimize]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Free variables by name (`None`: every scheduled coefficient).
+    pub free: Option<Vec<String>>,
+    /// Bounds on amplitudes and knots per mode (deg, deg, chords, chords).
+    pub bounds: [f64; 4],
+    /// Mean C_L at least this (`None`: the baseline's), if constrained at all.
+    pub lift: Option<Option<f64>>,
+    /// Mean C_T at least this (`None`: the baseline's), if constrained at all.
+    pub thrust: Option<Option<f64>>,
+    /// KS_i ≤ 0 over the averaging window (Eq 34).
+    pub deflection: bool,
+    /// Optimize a sinusoid as `a sin ωt + b cos ωt` with `a² + b² ≤ bound²` instead
+    /// of amplitude and phase (the phase of a small amplitude is ill-conditioned, and
+    /// its derivative vanishes at zero amplitude).
+    pub sin_cos: bool,
+}
+
+impl Default for Settings {
+    /// The paper's problem: every coefficient free, Table 1, lift and thrust at least
+    /// the baseline's, the deflection constraint; sinusoids as sine and cosine parts.
+    fn default() -> Self {
+        Self {
+            free: None,
+            bounds: TABLE1_BOUNDS,
+            lift: Some(None),
+            thrust: Some(None),
+            deflection: true,
+            sin_cos: true,
+        }
+    }
+}
+
 impl Problem {
-    /// Set up from a case: its scheduled coefficients are the variables.
+    /// Set up from a case with the paper's problem ([`Settings::default`]).
     pub fn new(params: Params<f64>) -> Result<Self, OptimizeError> {
-        let variables = design_variables(&params);
-        if variables.is_empty() {
+        Self::with_settings(params, Settings::default())
+    }
+
+    /// Set up from a case and its optimization section.
+    pub fn with_settings(params: Params<f64>, settings: Settings) -> Result<Self, OptimizeError> {
+        let design = design_variables(&params);
+        if design.is_empty() {
             return Err(OptimizeError::NoVariables);
         }
-        let (mut lower, mut upper) = (Vec::new(), Vec::new());
-        for v in &variables {
-            let b = TABLE1_BOUNDS[v.mode];
+        if let Some(free) = &settings.free {
+            if let Some(bad) = free.iter().find(|n| !design.iter().any(|v| &v.name == *n)) {
+                let have = design.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+                return Err(OptimizeError::UnknownVariable { name: bad.clone(), have });
+            }
+            if free.is_empty() {
+                return Err(OptimizeError::NoVariables);
+            }
+        }
+        let is_free = |v: &DesignVariable| settings.free.as_ref().is_none_or(|f| f.contains(&v.name));
+        let (mut variables, mut slots, mut lower, mut upper) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (j, v) in design.iter().enumerate() {
+            if !is_free(v) {
+                continue;
+            }
+            let b = settings.bounds[v.mode];
             let is_phase = v.name.ends_with("phase_deg");
             let is_amplitude = v.name.contains(".amplitude_");
+            if settings.sin_cos && (is_phase || is_amplitude) {
+                // The pair is handled at its amplitude (which comes first).
+                let phase = j + 1;
+                if is_phase {
+                    continue;
+                }
+                if !is_free(&design[phase]) {
+                    return Err(OptimizeError::HalfPair { mode: v.name.split('.').next().unwrap_or("").to_string() });
+                }
+                let (base, unit) = v.name.split_once(".amplitude_").unwrap_or((&v.name, "deg"));
+                let (amp, ph) = (v.value, design[phase].value.to_radians());
+                for (sin, part, value) in [(true, "sin", amp * ph.cos()), (false, "cos", amp * ph.sin())] {
+                    variables.push(DesignVariable { name: format!("{base}.{part}_{unit}"), value, ..v.clone() });
+                    slots.push(Slot::Harmonic { amplitude: j, phase, sin });
+                    lower.push(-b);
+                    upper.push(b);
+                }
+                continue;
+            }
+            variables.push(v.clone());
+            slots.push(Slot::Plain(j));
             lower.push(if is_phase {
                 -360.0
             } else if is_amplitude {
@@ -96,7 +204,7 @@ impl Problem {
             m.schedule = Schedule::None;
         }
         let baseline = Simulation::new(rigid).run()?;
-        Ok(Self { params, variables, lower, upper, baseline })
+        Ok(Self { params, variables, lower, upper, baseline, settings, design, slots })
     }
 
     /// The start point (the case's own values), clamped into the bounds.
@@ -104,27 +212,103 @@ impl Problem {
         self.variables.iter().enumerate().map(|(k, v)| v.value.clamp(self.lower[k], self.upper[k])).collect()
     }
 
+    /// Every design variable's value (case units) at the optimizer's point `x`: the
+    /// fixed ones at the case's values, a `sin_cos` pair turned back into amplitude
+    /// and phase. Below 1e-6 of its bound a sinusoid's amplitude is held there: at
+    /// zero amplitude the phase is undefined and the chain rule of [`Problem::evaluate`]
+    /// divides by the amplitude (the values differ by 1e-6 of the bound).
+    pub fn design_at(&self, x: &[f64]) -> Vec<f64> {
+        let mut d: Vec<f64> = self.design.iter().map(|v| v.value).collect();
+        for (k, slot) in self.slots.iter().enumerate() {
+            match *slot {
+                Slot::Plain(j) => d[j] = x[k],
+                Slot::Harmonic { amplitude, phase, sin: true } => {
+                    let (a, b) = (x[k], x[k + 1]);
+                    let floor = 1e-6 * self.settings.bounds[self.design[amplitude].mode];
+                    d[amplitude] = a.hypot(b).max(floor);
+                    d[phase] = if a == 0.0 && b == 0.0 { self.design[phase].value } else { b.atan2(a).to_degrees() };
+                }
+                Slot::Harmonic { sin: false, .. } => {}
+            }
+        }
+        d
+    }
+
     /// The case's parameters with the variables set to `x` (case units).
     pub fn params_at(&self, x: &[f64]) -> Params<f64> {
-        let vars = &self.variables;
+        let d = self.design_at(x);
+        let vars = &self.design;
         self.params.map_morphing(|mode, index, &old| {
-            vars.iter().position(|v| v.mode == mode && v.index == index).map_or(old, |k| x[k] * vars[k].scale)
+            vars.iter().position(|v| v.mode == mode && v.index == index).map_or(old, |k| d[k] * vars[k].scale)
         })
     }
 
-    /// Simulate with gradients at `x`.
+    /// Simulate with gradients at `x` (gradients with respect to the optimizer's
+    /// variables: the design gradients through the chain rule of `a`, `b` → `A`, `φ`).
     pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
+        let d = self.design_at(x);
         let g = gradients(&self.params_at(x), Method::Direct)?;
-        let violation = self.constraints(&g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        let chain = |grad: &[f64]| -> Vec<f64> {
+            self.slots
+                .iter()
+                .map(|slot| match *slot {
+                    Slot::Plain(j) => grad[j],
+                    Slot::Harmonic { amplitude, phase, sin } => {
+                        let (amp, ph) = (d[amplitude], d[phase].to_radians());
+                        let (s, c) = ph.sin_cos();
+                        // ∂A/∂a = cos φ, ∂A/∂b = sin φ; ∂φ/∂a = −sin φ / A, ∂φ/∂b = cos φ / A (rad).
+                        let (da, dp) = if sin { (c, -s / amp) } else { (s, c / amp) };
+                        grad[amplitude] * da + grad[phase] * dp.to_degrees()
+                    }
+                })
+                .collect()
+        };
+        let g = Gradients {
+            variables: self.variables.clone(),
+            cl: (g.cl.0, chain(&g.cl.1)),
+            ct: (g.ct.0, chain(&g.ct.1)),
+            cp: (g.cp.0, chain(&g.cp.1)),
+            efficiency: (g.efficiency.0, chain(&g.efficiency.1)),
+            ks: g.ks.iter().map(|(i, v, d)| (*i, *v, chain(d))).collect(),
+        };
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
         Ok(Evaluation { x: x.to_vec(), g, violation })
     }
 
-    /// Constraint values (≤ 0 feasible) and gradients (case units): lift, thrust, KS.
-    fn constraints(&self, g: &Gradients) -> Vec<(f64, Vec<f64>)> {
+    /// How many constraints [`Problem::constraints`] returns.
+    fn constraint_count(&self) -> usize {
+        let t = &self.params.time;
+        let harmonic = self.slots.iter().filter(|s| matches!(s, Slot::Harmonic { sin: true, .. })).count();
+        usize::from(self.settings.lift.is_some())
+            + usize::from(self.settings.thrust.is_some())
+            + if self.settings.deflection { t.steps - t.average_from } else { 0 }
+            + harmonic
+    }
+
+    /// Constraint values (≤ 0 feasible) and gradients (case units): lift, thrust, KS,
+    /// and for each `sin_cos` pair `(a² + b²)/bound² − 1` (the amplitude bound).
+    fn constraints(&self, x: &[f64], g: &Gradients) -> Vec<(f64, Vec<f64>)> {
         let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
-        let mut c = vec![(self.baseline.cl - g.cl.0, neg(&g.cl.1)), (self.baseline.ct - g.ct.0, neg(&g.ct.1))];
-        let last = g.ks.len().saturating_sub(1);
-        c.extend(g.ks[..last].iter().map(|(_, v, d)| (*v, d.clone())));
+        let mut c = Vec::new();
+        if let Some(min) = self.settings.lift {
+            c.push((min.unwrap_or(self.baseline.cl) - g.cl.0, neg(&g.cl.1)));
+        }
+        if let Some(min) = self.settings.thrust {
+            c.push((min.unwrap_or(self.baseline.ct) - g.ct.0, neg(&g.ct.1)));
+        }
+        if self.settings.deflection {
+            let last = g.ks.len().saturating_sub(1);
+            c.extend(g.ks[..last].iter().map(|(_, v, d)| (*v, d.clone())));
+        }
+        for (k, slot) in self.slots.iter().enumerate() {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                let b2 = self.settings.bounds[self.design[amplitude].mode].powi(2);
+                let mut d = vec![0.0; x.len()];
+                d[k] = 2.0 * x[k] / b2;
+                d[k + 1] = 2.0 * x[k + 1] / b2;
+                c.push(((x[k] * x[k] + x[k + 1] * x[k + 1]) / b2 - 1.0, d));
+            }
+        }
         c
     }
 }
@@ -210,14 +394,14 @@ pub fn optimize_until(
     let _ = opt.set_maxeval(max_evals);
     let _ = opt.set_xtol_rel(1e-4);
     let _ = opt.set_ftol_rel(1e-7);
-    let m = 2 + problem.params.time.steps - problem.params.time.average_from;
+    let m = problem.constraint_count();
     let constraint = |result: &mut [f64], y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| {
         let Some(i) = eval_at(y) else {
             result.iter_mut().for_each(|r| *r = f64::NAN);
             return;
         };
         let st = state.borrow();
-        let c = problem.constraints(&st.0[i].g);
+        let c = problem.constraints(&st.0[i].x, &st.0[i].g);
         for (r, (v, _)) in result.iter_mut().zip(&c) {
             *r = *v;
         }
@@ -229,7 +413,9 @@ pub fn optimize_until(
             }
         }
     };
-    let _ = opt.add_inequality_mconstraint(m, constraint, (), &vec![CONSTRAINT_TOLERANCE; m]);
+    if m > 0 {
+        let _ = opt.add_inequality_mconstraint(m, constraint, (), &vec![CONSTRAINT_TOLERANCE; m]);
+    }
     let mut y: Vec<f64> = (0..n).map(|k| x0[k] / scale[k]).collect();
     let status = match opt.optimize(&mut y) {
         _ if stop() => "stopped by the user".to_string(),

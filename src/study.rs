@@ -203,7 +203,8 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
 /// `loads.png`, C_L, C_T and C_P against the flapping angle for the baseline (no
 /// morphing) and the optimum (Figs 18, 19), and `normal_force.png`, the sectional
 /// normal force along the semispan at t/T = 0, 1/4, 1/2, 3/4 of the averaged cycle
-/// (Figs 20, 21).
+/// (Figs 20, 21), and `shape.png`, the optimum wing at six instants of the cycle
+/// (Figs 14, 17).
 fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Result<()> {
     use crate::plot::{Panel, Series, figure};
     let mut baseline = start.clone();
@@ -219,20 +220,43 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
     let steps = optimum.time.steps;
     // Figs 20, 21: four instants of the averaged cycle.
     let instants: Vec<usize> = (0..4).map(|k| from + k * (steps - from) / 4).collect();
-    type Sections = Vec<Vec<(f64, f64)>>;
-    let history = |p: &Params<f64>| -> Result<(Vec<[f64; 4]>, Sections)> {
+    // Figs 14, 17: six instants.
+    let shape_instants: Vec<usize> = (0..6).map(|k| from + k * (steps - from) / 6).collect();
+    /// Per step of the window (flap, C_L, C_T, C_P); sections; shapes.
+    type Run = (Vec<[f64; 4]>, Vec<Vec<(f64, f64)>>, Vec<(usize, Shape)>);
+    let history = |p: &Params<f64>| -> Result<Run> {
         let mut sim = Simulation::new(p.clone());
-        let mut sections = Vec::new();
+        let (mut sections, mut shapes) = (Vec::new(), Vec::new());
         while !sim.is_done() {
             sim.advance().context("simulating for the figures")?;
             if instants.contains(&sim.step()) {
                 sections.push(sectional_normal_force(&sim));
             }
+            if shape_instants.contains(&sim.step()) {
+                shapes.push((sim.step(), wing_shape(&sim)));
+            }
         }
         let h = sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect();
-        Ok((h, sections))
+        Ok((h, sections, shapes))
     };
-    let ((b, bs), (o, os)) = (history(&baseline)?, history(optimum)?);
+    let ((b, bs, _), (o, os, shapes)) = (history(&baseline)?, history(optimum)?);
+    let label = |i: usize| format!("t/T = {:.2}", (i - from) as f64 / (steps - from) as f64);
+    type View = (&'static str, &'static str, &'static str, fn(&Shape) -> Vec<(f64, f64)>);
+    let views: [View; 3] = [
+        ("front view: leading edge", "Y / c", "Z / c", |s| s.leading.clone()),
+        ("front view: trailing edge", "Y / c", "Z / c", |s| s.trailing.clone()),
+        ("tip section, body frame (twist and bending)", "x / c", "z / c", |s| s.tip.clone()),
+    ];
+    let panels: Vec<Panel> = views
+        .iter()
+        .map(|(title, xl, yl, pick)| Panel {
+            title: format!("optimum wing {title}"),
+            x_label: xl.to_string(),
+            y_label: yl.to_string(),
+            series: shapes.iter().map(|(i, s)| Series::line(label(*i), pick(s))).collect(),
+        })
+        .collect();
+    figure(&dir.join("shape.png"), &panels, 3, (520, 420))?;
     let panels: Vec<Panel> = instants
         .iter()
         .zip(bs.into_iter().zip(os))
@@ -290,6 +314,28 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
         figure(&dir.join("schedules.png"), &panels, panels.len().min(2), (560, 420))?;
     }
     Ok(())
+}
+
+/// The wing's shape at one step (root chords): the semispan's leading and trailing
+/// edges in the world's front view (Y, Z), and the tip section in the body frame
+/// (x, z), where twist and bending show without the flapping rotation.
+struct Shape {
+    leading: Vec<(f64, f64)>,
+    trailing: Vec<(f64, f64)>,
+    tip: Vec<(f64, f64)>,
+}
+
+fn wing_shape(sim: &Simulation<f64>) -> Shape {
+    let p = sim.params();
+    let c = p.wing.root_chord_m;
+    let (n, rows) = (p.mesh.spanwise, p.mesh.chordwise + 1);
+    let nodes = sim.surface_nodes();
+    let cols = nodes.len() / rows;
+    let first = cols - 1 - n;
+    let edge = |r: usize| (first..cols).map(|j| (nodes[r * cols + j].y / c, nodes[r * cols + j].z / c)).collect();
+    let body = sim.body_nodes();
+    let tip = (0..rows).map(|r| (body[r * (n + 1) + n].x / c, body[r * (n + 1) + n].z / c)).collect();
+    Shape { leading: edge(0), trailing: edge(rows - 1), tip }
 }
 
 /// The sectional normal force along the semispan at the simulation's last step (Figs

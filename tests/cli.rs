@@ -178,9 +178,15 @@ fn optimize_writes_a_runnable_optimum() {
     assert!(
         iterations.starts_with("iteration,efficiency,CL,CT,CP,max_violation,twist1.amplitude_deg,twist1.phase_deg")
     );
-    // The figures: phase plots, loads, and the sectional normal force at four instants
-    // (two by two panels of 560 x 400).
-    for (name, size) in [("schedules.png", None), ("loads.png", None), ("normal_force.png", Some((1120, 800)))] {
+    // The figures: phase plots, loads, the sectional normal force at four instants
+    // (two by two panels of 560 x 400) and the wing's shape (three panels of 520 x 420).
+    let figures = [
+        ("schedules.png", None),
+        ("loads.png", None),
+        ("normal_force.png", Some((1120, 800))),
+        ("shape.png", Some((1560, 420))),
+    ];
+    for (name, size) in figures {
         let img = image::open(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         if let Some((w, h)) = size {
             assert_eq!((img.width(), img.height()), (w, h), "{name}");

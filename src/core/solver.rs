@@ -213,6 +213,11 @@ impl<T: Real> Simulation<T> {
     pub fn lattice(&self) -> &Lattice<T> {
         &self.cur.lattice
     }
+    /// Morphed body-frame nodes of the half wing at the last step (row-major, M + 1
+    /// rows of N + 1 columns, root first).
+    pub fn body_nodes(&self) -> &[Vec3<T>] {
+        &self.cur.body
+    }
     /// World-frame surface nodes of the modelled wing at the last step.
     pub fn surface_nodes(&self) -> &[Vec3<T>] {
         &self.cur.world

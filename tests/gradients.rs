@@ -209,3 +209,26 @@ fn modal_sensitivity_sums_to_the_design_gradient() {
         assert_eq!(argmax, i, "dCL({i})/dtheta1(j) peaks at j = {argmax}");
     }
 }
+
+/// Fig. 12 at k = 0.75 (the paper's lattice and run, untwisted): C_L at step 30 is
+/// most sensitive to the twist one step earlier (j = i − 1), as the paper found, and
+/// the per-step sensitivities at k = 0.75 are larger and rougher than at k = 0.1: the
+/// largest |dC_L/dθ1(j)| over the averaging window exceeds the k = 0.1 one by more
+/// than 100x (measured: 19.7 against 0.044 per rad). What the paper does not show:
+/// C_L at step 50 is most sensitive to the twist around step 10, a period earlier
+/// (|dC_L(50)/dθ1(9)| ≈ 740 per rad), through the wake (see the README).
+#[test]
+fn fig12_at_k075_peaks_one_step_back() {
+    use flapwing::core::sensitivity::modal_sensitivity;
+    let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
+    let fast = modal_sensitivity(&shipped("paper-k0.75.toml", &untwisted)).expect("direct runs");
+    let i = 30;
+    let col: Vec<f64> = fast.dcl_step[0].iter().map(|row| row[i].abs()).collect();
+    let argmax = (0..col.len()).max_by(|&a, &b| col[a].total_cmp(&col[b])).expect("steps");
+    assert_eq!(argmax, i - 1, "dCL({i})/dtheta1(j) peaks at j = {argmax}");
+    let slow = modal_sensitivity(&shipped("paper-k0.1.toml", &untwisted)).expect("direct runs");
+    let peak = |m: &flapwing::core::sensitivity::ModalSensitivity| {
+        m.d[0].iter().skip(10).fold(0.0f64, |a, d| a.max(d[0].abs()))
+    };
+    assert!(peak(&fast) > 100.0 * peak(&slow), "{} vs {}", peak(&fast), peak(&slow));
+}

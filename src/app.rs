@@ -584,7 +584,7 @@ impl eframe::App for App {
                 egui::CollapsingHeader::new("Case").default_open(true).show(ui, |ui| {
                     actions.extend(ui::parameters(ui, &mut self.st));
                 });
-                egui::CollapsingHeader::new("Morphing (Table 1 bounds)").default_open(true).show(ui, |ui| {
+                egui::CollapsingHeader::new("Morphing (bounds in red)").default_open(true).show(ui, |ui| {
                     actions.extend(ui::morphing(ui, &mut self.st));
                 });
                 egui::CollapsingHeader::new("Gradient and optimization").default_open(true).show(ui, |ui| {

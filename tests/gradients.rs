@@ -24,15 +24,15 @@ fn worst(a: &Gradients, b: &Gradients) -> f64 {
     worst
 }
 
-/// Dual against central differences, step 1e-5 deg or chord: at k = 0.75 the near
-/// wake makes the response strongly nonlinear, and the difference between the two
-/// falls as h² towards the dual value (untwisted C_L: 7.7e-2, 3.6e-3, 3.9e-5, 3.4e-7
+/// Dual numbers and the direct method against central differences, step 1e-5 deg or
+/// chord: at k = 0.75 the near wake makes the response strongly nonlinear, and the
+/// difference between the two falls as h² towards the dual value (untwisted C_L: 7.7e-2, 3.6e-3, 3.9e-5, 3.4e-7
 /// at h = 1e-2 … 1e-5, then roundoff, 8.5e-8 at 1e-6). Agreement to 1e-6 relative for
 /// C_L, C_T, C_P, efficiency and every KS_i, at k = 0.1 and 0.75, twisted and
 /// untwisted (the gradient at zero twist amplitude), with a free wake and with five
 /// free rows.
 #[test]
-fn dual_matches_finite_differences_for_sinusoids() {
+fn analytical_matches_finite_differences_for_sinusoids() {
     let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
     let cases: [(&str, &[&str]); 5] = [
         ("paper-k0.1-twist.toml", &[]),
@@ -48,6 +48,9 @@ fn dual_matches_finite_differences_for_sinusoids() {
         assert_eq!(dual.variables.len(), 2);
         let w = worst(&dual, &fd);
         assert!(w < 1e-6, "{case} {sets:?}: dual vs fd {w:.2e}");
+        let direct = gradients(&p, Method::Direct).expect("direct run");
+        let w = worst(&direct, &fd);
+        assert!(w < 1e-6, "{case} {sets:?}: direct vs fd {w:.2e}");
         // The dual run's real part is the simulation itself, up to the roundoff of its
         // own LU (faer factors the f64 runs).
         assert!(rel(dual.cl.0, fd.cl.0) < 1e-12, "values {} vs {}", dual.cl.0, fd.cl.0);
@@ -57,7 +60,7 @@ fn dual_matches_finite_differences_for_sinusoids() {
 /// The same for all four modes as 7-knot splines (28 variables), on a coarse lattice
 /// and a short run to keep the test quick (4 x 6 panels, 30 steps).
 #[test]
-fn dual_matches_finite_differences_for_splines() {
+fn analytical_matches_finite_differences_for_splines() {
     let p = shipped(
         "paper-k0.75-spline28.toml",
         &["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"],
@@ -68,6 +71,9 @@ fn dual_matches_finite_differences_for_splines() {
     assert_eq!(dual.variables[7].name, "twist2.knots_deg[0]");
     let w = worst(&dual, &fd);
     assert!(w < 1e-6, "dual vs fd {w:.2e}");
+    let direct = gradients(&p, Method::Direct).expect("direct run");
+    let w = worst(&direct, &fd);
+    assert!(w < 1e-6, "direct vs fd {w:.2e}");
 }
 
 /// The direct method (hand-derived kernel derivatives, Eq 21 through faer's factors,

@@ -116,9 +116,16 @@ impl UiState {
     }
 }
 
-/// Names, units and Table 1 bounds of the four modes.
+/// Names, units and Table 1 bounds of the four modes (a case's `[optimize]` section
+/// may change the bounds: [`mode_bound`]).
 pub const MODES: [(&str, &str, f64); 4] =
     [("twist1", "deg", 45.0), ("twist2", "deg", 20.0), ("bend1", "chords", 0.7), ("bend2", "chords", 0.3)];
+
+/// The bound on mode `m`'s amplitude or knots in `case` (its `[optimize]` section).
+pub fn mode_bound(case: &Case, m: usize) -> f64 {
+    let o = &case.optimize;
+    [o.twist1_bound_deg, o.twist2_bound_deg, o.bend1_bound_chords, o.bend2_bound_chords][m]
+}
 
 /// Knots a new spline starts with (the paper's 7).
 pub const DEFAULT_KNOTS: usize = 7;
@@ -239,7 +246,9 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
 pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
-    for (m, (name, unit, bound)) in MODES.iter().enumerate() {
+    for (m, (name, unit, _)) in MODES.iter().enumerate() {
+        // The case's own bound (its `[optimize]` section; Table 1 by default).
+        let bound = &mode_bound(&st.case, m);
         // dη per knot of this mode, in knot order, if the last gradient has them.
         let knot_gradient: Option<Vec<f64>> = grad.as_ref().map(|g| {
             g.variables

@@ -2,7 +2,9 @@
 //! functions) by the direct method for 2, 14 and 28 design variables against one
 //! simulation of the same case, the dual-number reference, and where the direct
 //! method's time goes: the Biot–Savart kernel with its hand-derived derivatives at
-//! 4, 16 and 32 tangent directions against the value kernel on the same pairs.
+//! 2, 4, 16 and 32 tangent directions against the value kernel on the same pairs.
+//!
+//! And whole optimizations with their simulation counts (`optimize_row`).
 //!
 //! Run with `cargo bench --bench gradient`; compare rows of one run (the machine is
 //! shared and noisy).
@@ -96,4 +98,25 @@ fn kernel_tangent<const N: usize>(b: divan::Bencher) {
         add_induced_tangent(&[&segs], &pts, 1e-6, &mut out);
         divan::black_box(out.u[0].d[0])
     });
+}
+
+/// A whole optimization (SLSQP, at most 60 simulations) of Table 3 rows 2 (a twist
+/// sinusoid, 2 variables) and 4 (twist and bend sinusoids, 4), from the unmorphed wing.
+/// The counter is the number of simulations (each with its gradient) the optimization
+/// took, counted in a first run: divan reports them per second beside the time.
+#[divan::bench(args = [2, 4], sample_count = 2)]
+fn optimize_row(b: divan::Bencher, r: usize) {
+    use flapwing::core::optimize::{Problem, optimize};
+    let text = match r {
+        2 => include_str!("../assets/cases/table3-row2.toml"),
+        _ => include_str!("../assets/cases/table3-row4.toml"),
+    };
+    let case = Case::from_toml_str(text, "table3", &[]).expect("shipped case is valid");
+    let problem =
+        Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
+            .expect("problem");
+    let evaluations = optimize(&problem, &problem.start(), 60, &mut |_| {}).history.len();
+    eprintln!("table3 row {r}: {evaluations} simulations");
+    b.counter(divan::counter::ItemsCount::new(evaluations))
+        .bench_local(|| divan::black_box(optimize(&problem, &problem.start(), 60, &mut |_| {}).history.len()));
 }

@@ -2,7 +2,8 @@
 //!
 //! It imports no GPU or UI crate (a CI grep enforces it), so it can be used as a
 //! library by someone who never opens the window. f64 throughout (generic over
-//! [`real::Real`] so the same code can later run in dual numbers); SI units, radians.
+//! [`real::Real`] so the same code runs carrying derivatives: [`sensitivity`]); SI
+//! units, radians.
 //!
 //! Pipeline of one step: [`modes`] (morph) → [`kinematics`] (move) → [`lattice`]
 //! (rings, collocation points) → [`wake`] (shed) → [`solver`] (Eq 4, using

@@ -1,16 +1,18 @@
 //! The scalar the physics is written over.
 //!
 //! Every stage of the core is generic over [`Real`], so the same time march runs in
-//! `f64` (production) and, once an implementation for a dual-number type is added, in
-//! forward-mode automatic differentiation (the whole-simulation derivative check of the
-//! sensitivity issue). Monomorphised for `f64`, the generic code compiles to the same
+//! `f64` (production), in the direct method's tangents
+//! ([`crate::core::sensitivity::tangent::Tangent`], which overrides the Biot–Savart
+//! sums with hand-derived derivatives and solves Eq 21 through the value system's
+//! factors) and in `num_dual::Dual64` (forward-mode dual numbers through everything:
+//! the reference). Monomorphised for `f64`, the generic code compiles to the same
 //! machine code as hand-written `f64` code.
 
 use crate::core::biot_savart::{Points, Segments, Velocities};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// A real scalar: `f64`, or later a dual number carrying derivatives.
+/// A real scalar: `f64`, or a number carrying derivatives (tangent, dual).
 pub trait Real:
     Copy
     + Send

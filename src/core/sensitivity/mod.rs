@@ -1,12 +1,18 @@
 //! Sensitivities of the cycle-averaged loads with respect to the design variables of
 //! the morphing schedules (paper Sec. III).
 //!
-//! Built so far: the design variables (Eq 33: a sinusoid's amplitude and phase, a
-//! periodic spline's knots) and two ways to differentiate the whole free-wake time
-//! march through the same code path as the simulation:
+//! The design variables (Eq 33: a sinusoid's amplitude and phase, a periodic
+//! spline's knots) and three ways to differentiate the whole free-wake time march
+//! through the same code path as the simulation:
+//! - [`Method::Direct`]: the direct method of Eqs 14–28 ([`tangent`]): one run carries
+//!   the derivatives along every design variable (the modal chain rule applied first,
+//!   so the cost scales with the variables, not with the lattice nodes per step), with
+//!   hand-derived Biot–Savart derivatives and the step's factorised `C1` reused for
+//!   every right-hand side (Eq 21); [`modal_sensitivity`] seeds one step per
+//!   direction instead (Eq 14's dG/dx^j, Figs 10–12);
 //! - [`Method::Dual`]: forward-mode dual numbers, one derivative direction per run
-//!   ([`crate::core::real::Real`] for `num_dual::Dual64`): exact to machine precision,
-//!   the reference for the hand-derived direct method of Eqs 14–28 (not built yet);
+//!   ([`crate::core::real::Real`] for `num_dual::Dual64`), no hand-derived part: the
+//!   reference the direct method is tested against (1e-10);
 //! - [`Method::FiniteDifference`]: central differences, for users to check.
 //!
 //! Functions: mean C_L, C_T, C_P, efficiency (Eq 10, a ratio of means) and KS at every

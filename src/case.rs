@@ -404,16 +404,16 @@ pub struct OptimizeCase {
 }
 
 fn default_bound_twist1() -> f64 {
-    45.0
+    crate::core::optimize::TABLE1_BOUNDS[0]
 }
 fn default_bound_twist2() -> f64 {
-    20.0
+    crate::core::optimize::TABLE1_BOUNDS[1]
 }
 fn default_bound_bend1() -> f64 {
-    0.7
+    crate::core::optimize::TABLE1_BOUNDS[2]
 }
 fn default_bound_bend2() -> f64 {
-    0.3
+    crate::core::optimize::TABLE1_BOUNDS[3]
 }
 fn default_sinusoids() -> String {
     "sin_cos".into()

@@ -35,8 +35,10 @@ pub struct Optimized {
     pub seconds: f64,
     /// NLopt's verdict.
     pub status: String,
-    /// Variable names and values at the optimum.
+    /// Every design variable's name and value at the optimum (free and fixed).
     pub variables: Vec<(String, f64)>,
+    /// How many of them were free.
+    pub free: usize,
 }
 
 /// `n` spline knots sampling `amp sin(2π t/T + phase)` at t/T = k/n.
@@ -195,6 +197,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         seconds,
         status: outcome.status,
         variables,
+        free: problem.variables.len(),
     })
 }
 
@@ -218,19 +221,25 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
     }
     let from = optimum.time.average_from;
     let steps = optimum.time.steps;
-    // Figs 20, 21: four instants of the averaged cycle.
-    let instants: Vec<usize> = (0..4).map(|k| from + k * (steps - from) / 4).collect();
-    // Figs 14, 17: six instants.
-    let shape_instants: Vec<usize> = (0..6).map(|k| from + k * (steps - from) / 6).collect();
+    // Instants of the first period of the averaging window, as fractions of a period
+    // (the window may hold several periods, or, cut short, less than one).
+    let per_period = (optimum.period_s() / optimum.dt_s()).round().max(1.0) as usize;
+    let at = |parts: usize| -> Vec<usize> {
+        let mut v: Vec<usize> = (0..parts).map(|k| from + k * per_period / parts).filter(|&i| i <= steps).collect();
+        v.dedup();
+        v
+    };
+    // Figs 20, 21: four instants; Figs 14, 17: six.
+    let (instants, shape_instants) = (at(4), at(6));
     /// Per step of the window (flap, C_L, C_T, C_P); sections; shapes.
-    type Run = (Vec<[f64; 4]>, Vec<Vec<(f64, f64)>>, Vec<(usize, Shape)>);
+    type Run = (Vec<[f64; 4]>, Vec<(usize, Vec<(f64, f64)>)>, Vec<(usize, Shape)>);
     let history = |p: &Params<f64>| -> Result<Run> {
         let mut sim = Simulation::new(p.clone());
         let (mut sections, mut shapes) = (Vec::new(), Vec::new());
         while !sim.is_done() {
             sim.advance().context("simulating for the figures")?;
             if instants.contains(&sim.step()) {
-                sections.push(sectional_normal_force(&sim));
+                sections.push((sim.step(), sectional_normal_force(&sim)));
             }
             if shape_instants.contains(&sim.step()) {
                 shapes.push((sim.step(), wing_shape(&sim)));
@@ -240,7 +249,7 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
         Ok((h, sections, shapes))
     };
     let ((b, bs, _), (o, os, shapes)) = (history(&baseline)?, history(optimum)?);
-    let label = |i: usize| format!("t/T = {:.2}", (i - from) as f64 / (steps - from) as f64);
+    let label = |i: usize| format!("t/T = {:.2}", (i - from) as f64 / per_period as f64);
     type View = (&'static str, &'static str, &'static str, fn(&Shape) -> Vec<(f64, f64)>);
     let views: [View; 3] = [
         ("front view: leading edge", "Y / c", "Z / c", |s| s.leading.clone()),
@@ -257,11 +266,11 @@ fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Re
         })
         .collect();
     figure(&dir.join("shape.png"), &panels, 3, (520, 420))?;
-    let panels: Vec<Panel> = instants
-        .iter()
-        .zip(bs.into_iter().zip(os))
-        .map(|(&i, (b, o))| Panel {
-            title: format!("sectional normal force, t/T = {:.2}", (i - from) as f64 / (steps - from) as f64),
+    let panels: Vec<Panel> = bs
+        .into_iter()
+        .zip(os)
+        .map(|((i, b), (_, o))| Panel {
+            title: format!("sectional normal force, {}", label(i)),
             x_label: "y / (b/2)".into(),
             y_label: "N' / (q c)".into(),
             series: vec![Series::line("baseline", b), Series::line("optimum", o)],
@@ -331,24 +340,32 @@ fn wing_shape(sim: &Simulation<f64>) -> Shape {
     let (n, rows) = (p.mesh.spanwise, p.mesh.chordwise + 1);
     let nodes = sim.surface_nodes();
     let cols = nodes.len() / rows;
-    let first = cols - 1 - n;
+    let first = semispan_start(cols, n);
     let edge = |r: usize| (first..cols).map(|j| (nodes[r * cols + j].y / c, nodes[r * cols + j].z / c)).collect();
     let body = sim.body_nodes();
     let tip = (0..rows).map(|r| (body[r * (n + 1) + n].x / c, body[r * (n + 1) + n].z / c)).collect();
     Shape { leading: edge(0), trailing: edge(rows - 1), tip }
 }
 
+/// The first node column of the right semispan in a modelled surface of `cols`
+/// columns (0 with symmetry; the root column when the model spans both halves).
+fn semispan_start(cols: usize, n: usize) -> usize {
+    cols - 1 - n
+}
+
 /// The sectional normal force along the semispan at the simulation's last step (Figs
 /// 20, 21): `N'/(q c) = Σ_i p_ij c_ij / (q c_root)` over the chordwise panels of each
 /// spanwise strip, `p` the pressure jump of Eq 9 and `c_ij` the panel chord (world
-/// frame), at the strip's station `y/(b/2)` (uniform spanwise panels).
+/// frame), at the strip's station `y/(b/2)`: the mean body-frame y of its leading-edge
+/// nodes over the tip's.
 fn sectional_normal_force(sim: &Simulation<f64>) -> Vec<(f64, f64)> {
     let p = sim.params();
     let (lat, pressure, nodes) = (sim.lattice(), sim.pressure(), sim.surface_nodes());
     let (cols, n) = (lat.cols, p.mesh.spanwise);
     let pc = cols - 1;
-    // Without symmetry the model spans both halves; the modelled semispan is the right one.
-    let first = pc - n;
+    let first = semispan_start(cols, n);
+    let le = &sim.body_nodes()[..=n];
+    let station = |k: usize| 0.5 * (le[k].y + le[k + 1].y) / le[n].y;
     let qc = p.dynamic_pressure_pa() * p.wing.root_chord_m;
     (first..pc)
         .map(|j| {
@@ -359,7 +376,7 @@ fn sectional_normal_force(sim: &Simulation<f64>) -> Vec<(f64, f64)> {
                     pressure[i * pc + j] * chord
                 })
                 .sum();
-            (((j - first) as f64 + 0.5) / n as f64, force / qc)
+            (station(j - first), force / qc)
         })
         .collect()
 }
@@ -469,7 +486,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             StudyRow {
                 row: r,
                 title,
-                variables: o.variables.len(),
+                variables: o.free,
                 paper: paper[r - 1],
                 baseline: o.baseline[0],
                 efficiency: o.efficiency,

@@ -110,6 +110,7 @@ fn the_optimize_section_sets_variables_bounds_and_constraints() {
     for (set, says) in [
         ("optimize.variables=[\"twist3.amplitude_deg\"]", "optimize.variables: `twist3.amplitude_deg` is not"),
         ("optimize.variables=[\"twist1.amplitude_deg\"]", "free both or neither"),
+        ("optimize.variables=[\"twist1.phase_deg\"]", "free both or neither"),
     ] {
         let case = Case::from_toml_str(&text, "row4", &[set.to_string()]).expect("valid syntax");
         let err =

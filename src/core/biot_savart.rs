@@ -363,7 +363,8 @@ fn tangent_kernel<const N: usize>(
             let pp = r1n * r2n;
             let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
             let den = pp * (pp + ss) + core;
-            if den <= TINY {
+            // As the value kernel: no velocity unless den > TINY (a NaN included).
+            if den.is_nan() || den <= TINY {
                 continue;
             }
             let inv = 1.0 / den;

@@ -116,10 +116,8 @@ impl UiState {
     }
 }
 
-/// Names, units and Table 1 bounds of the four modes (a case's `[optimize]` section
-/// may change the bounds: [`mode_bound`]).
-pub const MODES: [(&str, &str, f64); 4] =
-    [("twist1", "deg", 45.0), ("twist2", "deg", 20.0), ("bend1", "chords", 0.7), ("bend2", "chords", 0.3)];
+/// Names and units of the four modes (their bounds: [`mode_bound`]).
+pub const MODES: [(&str, &str); 4] = [("twist1", "deg"), ("twist2", "deg"), ("bend1", "chords"), ("bend2", "chords")];
 
 /// The bound on mode `m`'s amplitude or knots in `case` (its `[optimize]` section).
 pub fn mode_bound(case: &Case, m: usize) -> f64 {
@@ -246,7 +244,7 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
 pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
-    for (m, (name, unit, _)) in MODES.iter().enumerate() {
+    for (m, (name, unit)) in MODES.iter().enumerate() {
         // The case's own bound (its `[optimize]` section; Table 1 by default).
         let bound = &mode_bound(&st.case, m);
         // dη per knot of this mode, in knot order, if the last gradient has them.

@@ -168,6 +168,12 @@ impl Problem {
                 // The pair is handled at its amplitude (which comes first).
                 let phase = j + 1;
                 if is_phase {
+                    // Free with its amplitude (handled there), or half a pair.
+                    if !is_free(&design[j - 1]) {
+                        return Err(OptimizeError::HalfPair {
+                            mode: v.name.split('.').next().unwrap_or("").to_string(),
+                        });
+                    }
                     continue;
                 }
                 if !is_free(&design[phase]) {
@@ -193,6 +199,9 @@ impl Problem {
                 -b
             });
             upper.push(if is_phase { 360.0 } else { b });
+        }
+        if variables.is_empty() {
+            return Err(OptimizeError::NoVariables);
         }
         let mut rigid = params.clone();
         for m in [
@@ -402,6 +411,7 @@ pub fn optimize_until(
         };
         let st = state.borrow();
         let c = problem.constraints(&st.0[i].x, &st.0[i].g);
+        debug_assert_eq!(c.len(), m, "constraint_count and constraints disagree");
         for (r, (v, _)) in result.iter_mut().zip(&c) {
             *r = *v;
         }

@@ -12,7 +12,7 @@
 //! 11–12 and 25–26) use the hand-derived kernel derivatives of
 //! [`crate::core::biot_savart::add_induced_tangent`], and the circulation (Eq 21)
 //! solves the value system once with faer's LU and reuses the factors for all `N`
-//! right-hand sides (see `solver::solve_circulation`).
+//! right-hand sides (see `solver::direct_solve`).
 
 use crate::core::biot_savart::{Points, Segments, Velocities, add_induced_tangent};
 use crate::core::real::{GaussLu, Real};
@@ -184,6 +184,8 @@ impl<const N: usize> Real for Tangent<N> {
         t
     }
     fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
+        // The core radius is a constant of the case, never a design variable.
+        debug_assert!(core2.d.iter().all(|x| *x == 0.0), "the vortex core carries a tangent");
         add_induced_tangent(sets, pts, core2.v, out);
     }
 }

@@ -262,7 +262,7 @@ pub struct MorphingCase {
     /// Second twist (shape P2).
     #[serde(default)]
     pub twist2: TwistCase,
-    /// First bend (shape s²/4).
+    /// First bend (shape s²: the tip moves by the amplitude).
     #[serde(default)]
     pub bend1: BendCase,
     /// Second bend (shape P2).
@@ -687,7 +687,7 @@ impl Case {
         let out = Morphing {
             twist1: twist("twist1", &mo.twist1, vec![0.0, 1.0])?,
             twist2: twist("twist2", &mo.twist2, p2.clone())?,
-            bend1: bend("bend1", &mo.bend1, vec![0.0, 0.0, 0.25])?,
+            bend1: bend("bend1", &mo.bend1, vec![0.0, 0.0, 1.0])?,
             bend2: bend("bend2", &mo.bend2, p2)?,
         };
         // Foreshortening needs the tip deflection below the semispan (modes docs).

@@ -124,3 +124,25 @@ fn the_optimize_section_sets_variables_bounds_and_constraints() {
         .to_string();
     assert!(err.contains("row4.toml") && err.contains("optimize.sinusoids"), "{err}");
 }
+
+/// The first bending mode moves the tip by its amplitude (B1 = s²), so Table 1's
+/// bend1 bound of 0.7c is the KS limit w_max = 0.7c (Eq 34): the paper's "intermediate
+/// time steps [of a spline] will be limited by the KS function" needs that. At 0.7c
+/// the largest KS_i is positive but within the aggregate's conservatism ln(nodes)/ρ_KS
+/// (it is at least max deflection − w_max = 0); at 0.6c it is negative.
+#[test]
+fn bend1_bound_reaches_the_deflection_limit() {
+    let max_ks = |amplitude: &str| {
+        let mut sets = COARSE.to_vec();
+        let set = format!("morphing.bend1.amplitude_chords={amplitude}");
+        sets.push(&set);
+        let (_, sim) = common::run(shipped("table2-row3.toml", &sets));
+        sim.history().iter().map(|s| s.ks_m).fold(f64::NEG_INFINITY, f64::max)
+    };
+    // Coarse lattice: 5 x 7 = 35 body-frame nodes, ρ_KS = 150 per chord (c = 1 m).
+    let conservatism = (35f64).ln() / 150.0;
+    let at_bound = max_ks("0.7");
+    assert!(at_bound > 0.0 && at_bound <= conservatism + 1e-12, "KS at 0.7c: {at_bound}");
+    let below = max_ks("0.6");
+    assert!(below < 0.0, "KS at 0.6c: {below}");
+}

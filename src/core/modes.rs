@@ -2,7 +2,8 @@
 //!
 //! With `s = 2 y_o / b`, twist shapes `T1(s)`, `T2(s)` and bend shapes `B1(s)`,
 //! `B2(s)` (polynomials from the case; defaults `T1 = s`, `T2 = B2 = P2(s) = 12 s⁴ −
-//! 28 s³ + 15 s²`, `B1 = s²/4`, the printed `δ1 (y_o/b)²`):
+//! 28 s³ + 15 s²`, `B1 = s²`: the tip moves by δ1, as `B2`'s tip moves by δ2; the
+//! printed `δ1 (y_o/b)²` would be `s²/4`, see the README's choices for the evidence):
 //!
 //! ```text
 //! x = x_le + x_o [cos(θ1 T1) + cos(θ2 T2) − 1]
@@ -78,7 +79,7 @@ mod tests {
         Morphing {
             twist1: mode(vec![0.0, 1.0]),
             twist2: mode(p2.clone()),
-            bend1: mode(vec![0.0, 0.0, 0.25]),
+            bend1: mode(vec![0.0, 0.0, 1.0]),
             bend2: mode(p2),
         }
     }
@@ -108,27 +109,26 @@ mod tests {
     }
 
     /// Bending keeps the root-to-tip straight distance of the leading edge (the
-    /// foreshortening definition) and lifts the tip by δ1 B1(1) = δ1/4.
+    /// foreshortening definition) and lifts the tip by δ1 B1(1) = δ1.
     #[test]
     fn bending_keeps_leading_edge_length() {
         let (mesh, mph) = (mesh(), morphing());
         let mut out = Vec::new();
         morph_into(&mesh, &mph, [0.0, 0.0, 0.7, 0.0], &mut out);
         let tip = out[8];
-        assert!((tip.z - 0.175).abs() < 1e-14);
+        assert!((tip.z - 0.7).abs() < 1e-14, "{tip:?}");
         assert!(((tip.y * tip.y + tip.z * tip.z).sqrt() - 3.0).abs() < 1e-13, "{tip:?}");
     }
 
-    /// Mode shapes are data: the other reading of B1 (the tip moving by δ1, shape
-    /// s² instead of the printed s²/4) is one coefficient away, and moves the tip
-    /// four times as far for the same δ1.
+    /// Mode shapes are data: the printed reading of B1 (`δ1 (y_o/b)²`, shape s²/4) is
+    /// one coefficient away, and moves the tip a quarter as far for the same δ1.
     #[test]
-    fn alternative_b1_moves_the_tip_by_delta1() {
+    fn printed_b1_moves_the_tip_by_a_quarter_delta1() {
         let (mesh, mut mph) = (mesh(), morphing());
-        mph.bend1.shape = ModeShape { coefficients: vec![0.0, 0.0, 1.0] };
+        mph.bend1.shape = ModeShape { coefficients: vec![0.0, 0.0, 0.25] };
         let mut out = Vec::new();
         morph_into(&mesh, &mph, [0.0, 0.0, 0.7, 0.0], &mut out);
-        assert!((out[8].z - 0.7).abs() < 1e-14, "{:?}", out[8]);
+        assert!((out[8].z - 0.175).abs() < 1e-14, "{:?}", out[8]);
         assert!(((out[8].y * out[8].y + out[8].z * out[8].z).sqrt() - 3.0).abs() < 1e-13);
     }
 }

@@ -133,7 +133,7 @@ pub struct Morphing<T> {
     pub twist1: Mode<T>,
     /// Second twisting mode θ2 (P2(s) by default).
     pub twist2: Mode<T>,
-    /// First bending mode δ1 (s²/4 by default, the printed B1).
+    /// First bending mode δ1 (s² by default: the tip moves by δ1; the printed B1 reads s²/4).
     pub bend1: Mode<T>,
     /// Second bending mode δ2 (P2(s) by default).
     pub bend2: Mode<T>,

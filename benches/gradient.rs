@@ -85,7 +85,7 @@ fn kernel_value(b: divan::Bencher) {
 }
 
 /// The same pairs with the hand-derived derivatives along N directions.
-#[divan::bench(consts = [2, 4, 16, 32])]
+#[divan::bench(consts = [2, 4, 16, 28, 32])]
 fn kernel_tangent<const N: usize>(b: divan::Bencher) {
     let (segs, pts) = pairs(|x, k| {
         let mut t = Tangent::<N>::constant(x);

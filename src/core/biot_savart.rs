@@ -308,10 +308,15 @@ fn kernel<T: Real>(segs: &Segments<T>, px: &[T], py: &[T], pz: &[T], core2: T, u
 /// ```
 ///
 /// with `dr1 = dP − dA`, `dr2 = dP − dB` for every direction. The value and the
-/// gradients are computed once per segment–point pair; only the last line runs per
-/// direction. Where `|ri| = 0` the term `ri/|ri|` is taken as zero, as
-/// `norm_from_squared` does for the value. Parallel over chunks of points like the
-/// value kernel, with the same summation order whatever the chunking.
+/// gradients are computed once per segment–point pair. The target point's own motion
+/// `dP` enters every pair through the same 3 x 3 matrix form,
+/// `(c ⊗ (g∇_r1 h + g∇_r2 h) + [g h r0]×) dP` with `c = r1 × r2`, so those matrices are
+/// summed over the segments first and applied once per point; per pair and direction
+/// only the segment's motion is contracted:
+/// `(dg h − g∇_r1 h · dA − g∇_r2 h · dB) c − g h (dA × r2 + r1 × dB)`.
+/// Where `|ri| = 0` the term `ri/|ri|` is taken as zero, as `norm_from_squared` does
+/// for the value. Parallel over chunks of points like the value kernel, with the same
+/// summation order whatever the chunking.
 pub fn add_induced_tangent<const N: usize>(
     sets: &[&Segments<Tangent<N>>],
     pts: &Points<Tangent<N>>,
@@ -326,18 +331,149 @@ pub fn add_induced_tangent<const N: usize>(
     out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
-            for segs in sets {
-                tangent_kernel(segs, [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]], core2, [u, v, w]);
+            let p = [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]];
+            if N < FACTOR_FROM {
+                for segs in sets {
+                    tangent_kernel_pairwise(segs, p, core2, [u, v, w]);
+                }
+                return;
             }
+            let mut jacobian = vec![[0.0; 9]; u.len()];
+            for segs in sets {
+                tangent_kernel(segs, p, core2, [u, v, w], &mut jacobian);
+            }
+            apply_point_motion(p, &jacobian, [u, v, w]);
         },
     );
 }
 
-/// The serial tangent kernel: outer loop over segments (each segment's tangents are
-/// read once per block of points), inner over points, innermost (vectorised) over
-/// the directions.
+/// One segment–point pair's terms shared by the tangent kernels: `r1`, `r2`, `h`,
+/// `f = g h`, `g ∇_r1 h`, `g ∇_r2 h` and `c = r1 × r2` (formulas at
+/// [`add_induced_tangent`]); `None` where the value kernel gives no velocity
+/// (`den` not above `TINY`, a NaN included).
+struct Pair {
+    r1: [f64; 3],
+    r2: [f64; 3],
+    h: f64,
+    f: f64,
+    g1: [f64; 3],
+    g2: [f64; 3],
+    c: [f64; 3],
+}
+
+#[inline(always)]
+fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> Option<Pair> {
+    let r1 = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
+    let r2 = [p[0] - b[0], p[1] - b[1], p[2] - b[2]];
+    let sq1 = r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2];
+    let sq2 = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2];
+    let r1n = norm_from_squared(sq1, 0.0);
+    let r2n = norm_from_squared(sq2, 0.0);
+    let pp = r1n * r2n;
+    let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
+    let den = pp * (pp + ss) + core;
+    if den.is_nan() || den <= TINY {
+        return None;
+    }
+    let inv = 1.0 / den;
+    // r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero derivative).
+    let i1 = if r1n > 0.0 { 1.0 / r1n } else { 0.0 };
+    let i2 = if r2n > 0.0 { 1.0 / r2n } else { 0.0 };
+    let h = (r1n + r2n) * inv;
+    let q = 2.0 * pp + ss;
+    let (a1, a2) = (i1 * q * r2n, i2 * q * r1n);
+    let g1 = std::array::from_fn(|k| g * (r1[k] * i1 - h * (r1[k] * a1 + r2[k] * pp + two_core * r0[k])) * inv);
+    let g2 = std::array::from_fn(|k| g * (r2[k] * i2 - h * (r2[k] * a2 + r1[k] * pp - two_core * r0[k])) * inv);
+    let c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]];
+    Some(Pair { r1, r2, h, f: g * h, g1, g2, c })
+}
+
+/// From this many directions on, the point's motion is factored out of the pairs
+/// (measured: below it the summed matrices cost more than they save).
+const FACTOR_FROM: usize = 8;
+
+/// The serial tangent kernel from [`FACTOR_FROM`] directions on: outer loop over
+/// segments (each segment's tangents are read once per block of points), inner over
+/// points, innermost (vectorised, fused multiply-adds) over the directions. Adds each pair's value and segment-motion terms to `u, v, w`, and
+/// its point-motion matrix (row-major) to `jacobian`.
 #[inline(never)]
 fn tangent_kernel<const N: usize>(
+    segs: &Segments<Tangent<N>>,
+    [px, py, pz]: [&[Tangent<N>]; 3],
+    core2: f64,
+    [u, v, w]: [&mut [Tangent<N>]; 3],
+    jacobian: &mut [[f64; 9]],
+) {
+    let n = px.len();
+    let (py, pz, u, v, w, jacobian) = (&py[..n], &pz[..n], &mut u[..n], &mut v[..n], &mut w[..n], &mut jacobian[..n]);
+    let two_core = 2.0 * core2;
+    for s in 0..segs.len() {
+        let (a, b) = ([&segs.ax[s], &segs.ay[s], &segs.az[s]], [&segs.bx[s], &segs.by[s], &segs.bz[s]]);
+        let g = segs.gamma[s].v * FOUR_PI_INV;
+        let dg = segs.gamma[s].d.map(|x| x * FOUR_PI_INV);
+        let r0 = [b[0].v - a[0].v, b[1].v - a[1].v, b[2].v - a[2].v];
+        let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
+        for i in 0..n {
+            let p = [px[i].v, py[i].v, pz[i].v];
+            let Some(Pair { r1, r2, h, f, g1, g2, c }) =
+                pair(p, [a[0].v, a[1].v, a[2].v], [b[0].v, b[1].v, b[2].v], r0, core, two_core, g)
+            else {
+                continue;
+            };
+            // −g ∇_r1 h and −g ∇_r2 h (the signs of dr1 = −dA, dr2 = −dB).
+            let (g1, g2) = (g1.map(|x| -x), g2.map(|x| -x));
+            // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]×.
+            let gp = [-(g1[0] + g2[0]), -(g1[1] + g2[1]), -(g1[2] + g2[2])];
+            let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
+            let jac = &mut jacobian[i];
+            for (row, ck) in c.iter().enumerate() {
+                for col in 0..3 {
+                    jac[3 * row + col] += ck * gp[col];
+                }
+            }
+            jac[1] -= fr0[2];
+            jac[2] += fr0[1];
+            jac[3] += fr0[2];
+            jac[5] -= fr0[0];
+            jac[6] -= fr0[1];
+            jac[7] += fr0[0];
+            let (fr1, fr2) = ([f * r1[0], f * r1[1], f * r1[2]], [f * r2[0], f * r2[1], f * r2[2]]);
+            let (nr1, nr2) = (fr1.map(|x| -x), fr2.map(|x| -x));
+            let (ou, ov, ow) = (&mut u[i], &mut v[i], &mut w[i]);
+            ou.v += f * c[0];
+            ov.v += f * c[1];
+            ow.v += f * c[2];
+            // Fused multiply-adds: without them the compiler keeps every product and
+            // sum apart (no reassociation in IEEE arithmetic), twice the instructions.
+            for d in 0..N {
+                let da = [a[0].d[d], a[1].d[d], a[2].d[d]];
+                let db = [b[0].d[d], b[1].d[d], b[2].d[d]];
+                let mut sc = dg[d] * h;
+                for k in 0..3 {
+                    sc = g1[k].mul_add(da[k], sc);
+                    sc = g2[k].mul_add(db[k], sc);
+                }
+                // −f (dA × r2 + r1 × dB) = f r2 × dA + dB × f r1
+                let x = c[0].mul_add(sc, ou.d[d]);
+                let x = fr2[1].mul_add(da[2], nr2[2].mul_add(da[1], x));
+                ou.d[d] = fr1[2].mul_add(db[1], nr1[1].mul_add(db[2], x));
+                let y = c[1].mul_add(sc, ov.d[d]);
+                let y = fr2[2].mul_add(da[0], nr2[0].mul_add(da[2], y));
+                ov.d[d] = fr1[0].mul_add(db[2], nr1[2].mul_add(db[0], y));
+                let z = c[2].mul_add(sc, ow.d[d]);
+                let z = fr2[0].mul_add(da[1], nr2[1].mul_add(da[0], z));
+                ow.d[d] = fr1[1].mul_add(db[0], nr1[0].mul_add(db[1], z));
+            }
+        }
+    }
+}
+
+/// The serial tangent kernel for few directions (below [`FACTOR_FROM`]): outer loop
+/// over segments (each segment's tangents are read once per block of points), inner
+/// over points, innermost over the directions, each pair contracted with
+/// `dr1 = dP − dA`, `dr2 = dP − dB` in full.
+#[inline(never)]
+fn tangent_kernel_pairwise<const N: usize>(
     segs: &Segments<Tangent<N>>,
     [px, py, pz]: [&[Tangent<N>]; 3],
     core2: f64,
@@ -354,33 +490,17 @@ fn tangent_kernel<const N: usize>(
         let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
         for i in 0..n {
             let p = [&px[i], &py[i], &pz[i]];
-            let r1 = [p[0].v - a[0].v, p[1].v - a[1].v, p[2].v - a[2].v];
-            let r2 = [p[0].v - b[0].v, p[1].v - b[1].v, p[2].v - b[2].v];
-            let sq1 = r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2];
-            let sq2 = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2];
-            let r1n = norm_from_squared(sq1, 0.0);
-            let r2n = norm_from_squared(sq2, 0.0);
-            let pp = r1n * r2n;
-            let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
-            let den = pp * (pp + ss) + core;
-            // As the value kernel: no velocity unless den > TINY (a NaN included).
-            if den.is_nan() || den <= TINY {
+            let Some(Pair { r1, r2, h, f, g1, g2, c }) = pair(
+                [p[0].v, p[1].v, p[2].v],
+                [a[0].v, a[1].v, a[2].v],
+                [b[0].v, b[1].v, b[2].v],
+                r0,
+                core,
+                two_core,
+                g,
+            ) else {
                 continue;
-            }
-            let inv = 1.0 / den;
-            // r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero derivative).
-            let i1 = if r1n > 0.0 { 1.0 / r1n } else { 0.0 };
-            let i2 = if r2n > 0.0 { 1.0 / r2n } else { 0.0 };
-            let h = (r1n + r2n) * inv;
-            let f = g * h;
-            let q = 2.0 * pp + ss;
-            let (a1, a2) = (i1 * q * r2n, i2 * q * r1n);
-            // g ∇_r1 h and g ∇_r2 h.
-            let g1: [f64; 3] =
-                std::array::from_fn(|k| g * (r1[k] * i1 - h * (r1[k] * a1 + r2[k] * pp + two_core * r0[k])) * inv);
-            let g2: [f64; 3] =
-                std::array::from_fn(|k| g * (r2[k] * i2 - h * (r2[k] * a2 + r1[k] * pp - two_core * r0[k])) * inv);
-            let c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]];
+            };
             let (ou, ov, ow) = (&mut u[i], &mut v[i], &mut w[i]);
             ou.v += f * c[0];
             ov.v += f * c[1];
@@ -405,6 +525,23 @@ fn tangent_kernel<const N: usize>(
                 ov.d[d] += c[1] * sc + f * x[1];
                 ow.d[d] += c[2] * sc + f * x[2];
             }
+        }
+    }
+}
+
+/// Add each point's summed point-motion matrix times its own tangents.
+fn apply_point_motion<const N: usize>(
+    [px, py, pz]: [&[Tangent<N>]; 3],
+    jacobian: &[[f64; 9]],
+    [u, v, w]: [&mut [Tangent<N>]; 3],
+) {
+    for (i, j) in jacobian.iter().enumerate() {
+        let (x, y, z) = (&px[i].d, &py[i].d, &pz[i].d);
+        let (ou, ov, ow) = (&mut u[i], &mut v[i], &mut w[i]);
+        for d in 0..N {
+            ou.d[d] = j[0].mul_add(x[d], j[1].mul_add(y[d], j[2].mul_add(z[d], ou.d[d])));
+            ov.d[d] = j[3].mul_add(x[d], j[4].mul_add(y[d], j[5].mul_add(z[d], ov.d[d])));
+            ow.d[d] = j[6].mul_add(x[d], j[7].mul_add(y[d], j[8].mul_add(z[d], ow.d[d])));
         }
     }
 }
@@ -511,10 +648,16 @@ mod tests {
     /// circulation all moving, with and without a core, including a point on a
     /// segment's end (zero velocity, the `r/|r|` convention) and one inside the core.
     /// 1e-10 relative: both are exact up to roundoff in different operation orders.
+    /// Three directions run the pairwise kernel, nine the factored one.
     #[test]
     fn tangent_kernel_matches_dual_numbers() {
+        const { assert!(3 < FACTOR_FROM && 9 >= FACTOR_FROM) };
+        tangent_kernel_matches_dual_numbers_along::<3>();
+        tangent_kernel_matches_dual_numbers_along::<9>();
+    }
+
+    fn tangent_kernel_matches_dual_numbers_along<const N: usize>() {
         use num_dual::Dual64;
-        const N: usize = 3;
         let seg = |k: usize| {
             let t = k as f64 * 0.37;
             (v3(t.cos(), t.sin(), 0.1 * t), v3((t + 0.4).cos(), (t + 0.3).sin(), 0.1 * t - 0.05), 0.5 + 0.1 * t)

@@ -162,6 +162,8 @@ fn direct_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<
         3..=4 => direct_columns::<4>(p, vars),
         5..=8 => direct_columns::<8>(p, vars),
         9..=16 => direct_columns::<16>(p, vars),
+        // The 28 spline knots of Table 2 and 3 row 6: 7 whole SIMD widths of 4.
+        17..=28 => direct_columns::<28>(p, vars),
         _ => direct_columns::<MAX_DIRECTIONS>(p, vars),
     }
 }

@@ -100,10 +100,11 @@ fn kernel_tangent<const N: usize>(b: divan::Bencher) {
     });
 }
 
-/// A whole optimization (SLSQP, at most 60 simulations) of Table 3 rows 2 (a twist
+/// A whole optimization (SLSQP, at most 60 evaluations) of Table 3 rows 2 (a twist
 /// sinusoid, 2 variables) and 4 (twist and bend sinusoids, 4), from the unmorphed wing.
-/// The counter is the number of simulations (each with its gradient) the optimization
-/// took, counted in a first run: divan reports them per second beside the time.
+/// The counter is the number of SLSQP iterations, counted in a first run (printed with
+/// the gradient runs and trial simulations): divan reports them per second beside the
+/// time.
 #[divan::bench(args = [2, 4], sample_count = 2)]
 fn optimize_row(b: divan::Bencher, r: usize) {
     use flapwing::core::optimize::{Problem, optimize};
@@ -115,8 +116,11 @@ fn optimize_row(b: divan::Bencher, r: usize) {
     let problem =
         Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
             .expect("problem");
-    let evaluations = optimize(&problem, &problem.start(), 60, &mut |_| {}).history.len();
-    eprintln!("table3 row {r}: {evaluations} simulations");
-    b.counter(divan::counter::ItemsCount::new(evaluations))
+    let o = optimize(&problem, &problem.start(), 60, &mut |_| {});
+    eprintln!(
+        "table3 row {r}: {} iterations, {} gradient runs, {} trial simulations",
+        o.iterations, o.gradients, o.simulations
+    );
+    b.counter(divan::counter::ItemsCount::new(o.iterations))
         .bench_local(|| divan::black_box(optimize(&problem, &problem.start(), 60, &mut |_| {}).history.len()));
 }

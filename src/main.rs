@@ -68,7 +68,8 @@ enum Command {
         /// Start from this optimum's variables instead (a case written by optimize).
         #[arg(long)]
         warm_start: Option<PathBuf>,
-        /// Most simulations (each with its gradients).
+        /// Most evaluations (SLSQP's iterates, each with its gradients, and its
+        /// line-search trial points, plain simulations).
         #[arg(long, default_value_t = 60)]
         max_iter: u32,
         /// Output folder (default: a fresh runs/<case>-optimize-NNN).
@@ -80,7 +81,7 @@ enum Command {
     Study {
         /// `table2` (k = 0.1) or `table3` (k = 0.75).
         table: String,
-        /// Most simulations per row.
+        /// Most evaluations per row (as optimize --max-iter).
         #[arg(long, default_value_t = 60)]
         max_iter: u32,
         /// Rows to run, in order.
@@ -328,13 +329,15 @@ fn optimize(path: &Path, set: &[String], warm: Option<&Path>, max_iter: u32, out
         eprintln!("warning: no feasible design found; wrote the least-violating one");
     }
     println!(
-        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} simulations, {:.1} s, {}) -> {}",
+        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} trial simulations, {:.1} s, {}) -> {}",
         path.display(),
         o.efficiency,
         o.baseline[0],
         o.cl,
         o.ct,
         if o.feasible { "feasible" } else { "INFEASIBLE" },
+        o.iterations,
+        o.gradients,
         o.simulations,
         o.seconds,
         o.status,
@@ -357,12 +360,14 @@ fn study(table: &str, max_iter: u32, rows: &str, out: Option<PathBuf>) -> Result
     let done = flapwing::study::study(t, max_iter, &rows, &dir)?;
     for r in &done {
         println!(
-            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} simulations, {:.1} s",
+            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} trial simulations), {:.1} s",
             r.row,
             r.efficiency,
             r.baseline,
             r.paper,
             if r.feasible { "feasible" } else { "INFEASIBLE" },
+            r.iterations,
+            r.gradients,
             r.simulations,
             r.seconds
         );

@@ -29,7 +29,11 @@ pub struct Optimized {
     pub baseline: [f64; 4],
     /// Whether the optimum satisfies every constraint.
     pub feasible: bool,
-    /// Simulations (each with gradients).
+    /// SLSQP iterations (accepted steps).
+    pub iterations: usize,
+    /// Gradient runs (one per iterate, the start's included).
+    pub gradients: usize,
+    /// Plain simulations (line-search trial points).
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
@@ -179,7 +183,9 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         "case": path.display().to_string(),
         "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
         "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
-        "iterations": outcome.history.len(), "seconds": seconds, "status": outcome.status,
+        "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
+        "trial_simulations": outcome.simulations, "evaluations": outcome.history.len(),
+        "seconds": seconds, "status": outcome.status,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
     });
@@ -193,7 +199,9 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         cp: best.g.cp.0,
         baseline: [b.efficiency, b.cl, b.ct, b.cp],
         feasible,
-        simulations: outcome.history.len(),
+        iterations: outcome.iterations,
+        gradients: outcome.gradients,
+        simulations: outcome.simulations,
         seconds,
         status: outcome.status,
         variables,
@@ -413,7 +421,11 @@ pub struct StudyRow {
     pub cp: f64,
     /// Feasible (row 1: true).
     pub feasible: bool,
-    /// Simulations.
+    /// SLSQP iterations (row 1: none).
+    pub iterations: usize,
+    /// Gradient runs (row 1: none).
+    pub gradients: usize,
+    /// Plain simulations (row 1: one).
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
@@ -473,6 +485,8 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
                 ct: m.ct,
                 cp: m.cp,
                 feasible: true,
+                iterations: 0,
+                gradients: 0,
                 simulations: 1,
                 seconds: started.elapsed().as_secs_f64(),
             }
@@ -494,13 +508,15 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
                 ct: o.ct,
                 cp: o.cp,
                 feasible: o.feasible,
+                iterations: o.iterations,
+                gradients: o.gradients,
                 simulations: o.simulations,
                 seconds: o.seconds,
             }
         };
         eprintln!(
-            "row {r}: eta {:.4} (paper {:.3}), {} simulations, {:.1} s",
-            row.efficiency, row.paper, row.simulations, row.seconds
+            "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} trial simulations, {:.1} s",
+            row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
         );
         done.push(row);
         write_table(table, &done, dir)?;
@@ -524,14 +540,16 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
         "CT",
         "CP",
         "feasible",
-        "simulations",
+        "iterations",
+        "gradient_runs",
+        "trial_simulations",
         "seconds",
         "title",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
-         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | simulations | s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | iterations | gradient runs | trial simulations | s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         let (pg, g) = (r.paper - paper_base, r.efficiency - r.baseline);
@@ -547,12 +565,14 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
             format!("{:.4}", r.ct),
             format!("{:.4}", r.cp),
             r.feasible.to_string(),
+            r.iterations.to_string(),
+            r.gradients.to_string(),
             r.simulations.to_string(),
             format!("{:.1}", r.seconds),
             r.title.clone(),
         ])?;
         md.push_str(&format!(
-            "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {:.1} |\n",
+            "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",
             r.row,
             r.variables,
             r.paper,
@@ -564,6 +584,8 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
             r.ct,
             r.cp,
             if r.feasible { "yes" } else { "NO" },
+            r.iterations,
+            r.gradients,
             r.simulations,
             r.seconds
         ));

@@ -146,3 +146,34 @@ fn bend1_bound_reaches_the_deflection_limit() {
     let below = max_ks("0.6");
     assert!(below < 0.0, "KS at 0.6c: {below}");
 }
+
+/// SLSQP asks for gradients only at its iterates: a line-search trial point after a
+/// backtrack gets a plain simulation (one run instead of a gradient run), and its
+/// values are the gradient run's values at the same point. The counts add up: one
+/// gradient run per iterate and the start; a trial point that becomes an iterate is
+/// one history entry (its gradients added), the others stay plain.
+#[test]
+fn trial_points_are_plain_simulations() {
+    // Coarse Table 3 row 3 (bending alone at k = 0.75) backtracks twice in 11 iterations.
+    let problem = Problem::new(shipped("table3-row3.toml", &COARSE)).expect("problem");
+    let outcome = optimize(&problem, &problem.start(), 40, &mut |_| {});
+    assert_eq!(outcome.gradients, outcome.iterations + 1);
+    let plain: Vec<_> = outcome.history.iter().filter(|e| !e.gradient).collect();
+    assert!(!plain.is_empty(), "no trial point left plain: the test needs one");
+    assert!(plain.len() <= outcome.simulations);
+    let with_gradients = outcome.history.iter().filter(|e| e.gradient).count();
+    assert_eq!(with_gradients, outcome.gradients, "one gradient run per design point, none repeated");
+    for e in &outcome.history {
+        let n = if e.gradient { problem.variables.len() } else { 0 };
+        assert_eq!(e.g.efficiency.1.len(), n);
+        assert!(e.g.ks.iter().all(|(_, _, d)| d.len() == n));
+    }
+    // A trial point's values against a gradient run there: the same simulation in
+    // other arithmetic (the tangent kernel orders its operations differently), so
+    // equal to roundoff amplified by the march, well within 1e-9.
+    let t = plain[0];
+    let full = problem.evaluate(&t.x).expect("runs");
+    for (a, b) in [(t.efficiency(), full.efficiency()), (t.g.cl.0, full.g.cl.0), (t.violation, full.violation)] {
+        assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-3), "{a} vs {b}");
+    }
+}

@@ -5,14 +5,16 @@
 //! of Table 1. The baseline is the same wing and motion without morphing.
 //!
 //! The solver is NLopt's SLSQP (the closest to the paper's fmincon SQP), with a
-//! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1]. Each
-//! design point is simulated once with its gradients (the direct method, see
-//! [`super::sensitivity`]), cached for the objective and the constraint callbacks.
+//! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1].
+//! SLSQP asks for gradients only at its iterates (the start and each accepted step);
+//! its line-search trial points get a plain simulation, and a trial point that is
+//! accepted gets its gradients then (the direct method, see [`super::sensitivity`]).
+//! Each evaluation is cached for the objective and the constraint callbacks.
 
 use super::loads::Means;
 use super::params::Params;
 use super::schedule::Schedule;
-use super::sensitivity::{DesignVariable, Gradients, Method, design_variables, gradients};
+use super::sensitivity::{DesignVariable, Gradients, Method, design_variables, gradients, values};
 use super::solver::{Simulation, SolveError};
 use std::cell::RefCell;
 
@@ -54,6 +56,9 @@ pub struct Evaluation {
     /// Largest constraint violation (lift and thrust as coefficients, KS in chords);
     /// 0 when feasible.
     pub violation: f64,
+    /// Whether `g` holds gradients (a line-search trial point has values only, and
+    /// empty gradient vectors).
+    pub gradient: bool,
 }
 
 impl Evaluation {
@@ -252,6 +257,13 @@ impl Problem {
         })
     }
 
+    /// Simulate at `x` without gradients (one plain simulation).
+    pub fn evaluate_value(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
+        let g = Gradients { variables: self.variables.clone(), ..values(&self.params_at(x))? };
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        Ok(Evaluation { x: x.to_vec(), g, violation, gradient: false })
+    }
+
     /// Simulate with gradients at `x` (gradients with respect to the optimizer's
     /// variables: the design gradients through the chain rule of `a`, `b` → `A`, `φ`).
     pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
@@ -281,7 +293,7 @@ impl Problem {
             ks: g.ks.iter().map(|(i, v, d)| (*i, *v, chain(d))).collect(),
         };
         let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
-        Ok(Evaluation { x: x.to_vec(), g, violation })
+        Ok(Evaluation { x: x.to_vec(), g, violation, gradient: true })
     }
 
     /// How many constraints [`Problem::constraints`] returns.
@@ -312,9 +324,11 @@ impl Problem {
         for (k, slot) in self.slots.iter().enumerate() {
             if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
                 let b2 = self.settings.bounds[self.design[amplitude].mode].powi(2);
-                let mut d = vec![0.0; x.len()];
-                d[k] = 2.0 * x[k] / b2;
-                d[k + 1] = 2.0 * x[k + 1] / b2;
+                let mut d = vec![0.0; if g.cl.1.is_empty() { 0 } else { x.len() }];
+                if !d.is_empty() {
+                    d[k] = 2.0 * x[k] / b2;
+                    d[k + 1] = 2.0 * x[k + 1] / b2;
+                }
                 c.push(((x[k] * x[k] + x[k + 1] * x[k + 1]) / b2 - 1.0, d));
             }
         }
@@ -325,8 +339,15 @@ impl Problem {
 /// How an optimization ended.
 #[derive(Clone, Debug)]
 pub struct Outcome {
-    /// Every evaluation in order.
+    /// Every evaluated design point in order (a trial point that became an iterate is
+    /// one entry, its values from the gradient run).
     pub history: Vec<Evaluation>,
+    /// SLSQP iterations: the accepted steps (gradient evaluations after the start's).
+    pub iterations: usize,
+    /// Plain simulations (trial points, without gradients).
+    pub simulations: usize,
+    /// Gradient runs (the start's included).
+    pub gradients: usize,
     /// Index into `history` of the best feasible point (highest η with violation ≤ tol).
     pub best: Option<usize>,
     /// NLopt's verdict, in words.
@@ -363,31 +384,49 @@ pub fn optimize_until(
 ) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
-    let state = RefCell::new((Vec::<Evaluation>::new(), None::<usize>, on_eval));
-    // Evaluate at the unscaled point, reusing the last evaluation for the same y.
-    let eval_at = |y: &[f64]| -> Option<usize> {
+    let state = RefCell::new(State { history: Vec::new(), best: None, on_eval, simulations: 0, gradients: 0 });
+    // Evaluate at the unscaled point, reusing an evaluation of the same point (and
+    // adding the gradients to a trial point's values when they are asked for).
+    let eval_at = |y: &[f64], want_gradient: bool| -> Option<usize> {
         let mut st = state.borrow_mut();
         let x: Vec<f64> = y.iter().zip(&scale).map(|(a, s)| a * s).collect();
-        if let Some(i) = st.0.iter().rposition(|e| e.x == x) {
+        let known = st.history.iter().rposition(|e| e.x == x);
+        if let Some(i) = known
+            && (st.history[i].gradient || !want_gradient)
+        {
             return Some(i);
         }
         if stop() {
             return None;
         }
-        let e = problem.evaluate(&x).ok()?;
-        (st.2)(&e);
-        st.0.push(e);
-        let i = st.0.len() - 1;
-        let feasible = st.0[i].violation <= CONSTRAINT_TOLERANCE;
-        if feasible && st.1.is_none_or(|b| st.0[b].efficiency() < st.0[i].efficiency()) {
-            st.1 = Some(i);
+        let e = if want_gradient { problem.evaluate(&x) } else { problem.evaluate_value(&x) }.ok()?;
+        if want_gradient {
+            st.gradients += 1;
+        } else {
+            st.simulations += 1;
         }
+        let i = match known {
+            Some(i) => {
+                st.history[i] = e;
+                i
+            }
+            None => {
+                (st.on_eval)(&e);
+                st.history.push(e);
+                st.history.len() - 1
+            }
+        };
+        // The best feasible point (rescanned: a replaced entry's values can move by
+        // roundoff, the gradient run's arithmetic differing from the plain run's).
+        st.best = (0..st.history.len())
+            .filter(|&k| st.history[k].violation <= CONSTRAINT_TOLERANCE && st.history[k].efficiency().is_finite())
+            .max_by(|&a, &b| st.history[a].efficiency().total_cmp(&st.history[b].efficiency()));
         Some(i)
     };
     let objective = |y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| -> f64 {
-        let Some(i) = eval_at(y) else { return f64::NAN };
+        let Some(i) = eval_at(y, grad.is_some()) else { return f64::NAN };
         let st = state.borrow();
-        let e = &st.0[i];
+        let e = &st.history[i];
         if let Some(g) = grad {
             for k in 0..n {
                 g[k] = -e.g.efficiency.1[k] * scale[k];
@@ -405,12 +444,12 @@ pub fn optimize_until(
     let _ = opt.set_ftol_rel(1e-7);
     let m = problem.constraint_count();
     let constraint = |result: &mut [f64], y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| {
-        let Some(i) = eval_at(y) else {
+        let Some(i) = eval_at(y, grad.is_some()) else {
             result.iter_mut().for_each(|r| *r = f64::NAN);
             return;
         };
         let st = state.borrow();
-        let c = problem.constraints(&st.0[i].x, &st.0[i].g);
+        let c = problem.constraints(&st.history[i].x, &st.history[i].g);
         debug_assert_eq!(c.len(), m, "constraint_count and constraints disagree");
         for (r, (v, _)) in result.iter_mut().zip(&c) {
             *r = *v;
@@ -433,6 +472,24 @@ pub fn optimize_until(
         Err((f, _)) => format!("stopped: {f:?}"),
     };
     drop(opt);
-    let (history, best, _) = state.into_inner();
-    Outcome { history, best, status }
+    let st = state.into_inner();
+    Outcome {
+        iterations: st.gradients.saturating_sub(1),
+        simulations: st.simulations,
+        gradients: st.gradients,
+        history: st.history,
+        best: st.best,
+        status,
+    }
+}
+
+/// What the callbacks of [`optimize_until`] share.
+struct State<'a> {
+    history: Vec<Evaluation>,
+    best: Option<usize>,
+    on_eval: &'a mut dyn FnMut(&Evaluation),
+    /// Plain simulations (trial points).
+    simulations: usize,
+    /// Gradient runs.
+    gradients: usize,
 }

@@ -186,6 +186,12 @@ pub fn direct_gradients(p: &Params<f64>, group: usize) -> Result<Gradients, Solv
     Ok(assemble(vars, base, columns))
 }
 
+/// The functions' values alone (one `f64` simulation): a [`Gradients`] with no
+/// variables and empty gradient vectors.
+pub fn values(p: &Params<f64>) -> Result<Gradients, SolveError> {
+    Ok(assemble(Vec::new(), outputs(p.clone(), |x| x)?.0, Vec::new()))
+}
+
 /// Values and gradients of all functions with respect to every design variable.
 pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveError> {
     if method == Method::Direct {

@@ -103,7 +103,7 @@ fn kernel_tangent<const N: usize>(b: divan::Bencher) {
 /// A whole optimization (SLSQP, at most 60 evaluations) of Table 3 rows 2 (a twist
 /// sinusoid, 2 variables) and 4 (twist and bend sinusoids, 4), from the unmorphed wing.
 /// The counter is the number of SLSQP iterations, counted in a first run (printed with
-/// the gradient runs and trial simulations): divan reports them per second beside the
+/// the gradient runs and plain simulations): divan reports them per second beside the
 /// time.
 #[divan::bench(args = [2, 4], sample_count = 2)]
 fn optimize_row(b: divan::Bencher, r: usize) {
@@ -118,7 +118,7 @@ fn optimize_row(b: divan::Bencher, r: usize) {
             .expect("problem");
     let o = optimize(&problem, &problem.start(), 60, &mut |_| {});
     eprintln!(
-        "table3 row {r}: {} iterations, {} gradient runs, {} trial simulations",
+        "table3 row {r}: {} iterations, {} gradient runs, {} plain simulations",
         o.iterations, o.gradients, o.simulations
     );
     b.counter(divan::counter::ItemsCount::new(o.iterations))

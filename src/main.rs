@@ -68,8 +68,8 @@ enum Command {
         /// Start from this optimum's variables instead (a case written by optimize).
         #[arg(long)]
         warm_start: Option<PathBuf>,
-        /// Most evaluations (SLSQP's iterates, each with its gradients, and its
-        /// line-search trial points, plain simulations).
+        /// Most evaluations: gradient runs (the start and each line search's full
+        /// step) and plain simulations (shorter trial points after a backtrack).
         #[arg(long, default_value_t = 60)]
         max_iter: u32,
         /// Output folder (default: a fresh runs/<case>-optimize-NNN).
@@ -329,7 +329,7 @@ fn optimize(path: &Path, set: &[String], warm: Option<&Path>, max_iter: u32, out
         eprintln!("warning: no feasible design found; wrote the least-violating one");
     }
     println!(
-        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} trial simulations, {:.1} s, {}) -> {}",
+        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",
         path.display(),
         o.efficiency,
         o.baseline[0],
@@ -360,7 +360,7 @@ fn study(table: &str, max_iter: u32, rows: &str, out: Option<PathBuf>) -> Result
     let done = flapwing::study::study(t, max_iter, &rows, &dir)?;
     for r in &done {
         println!(
-            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} trial simulations), {:.1} s",
+            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} plain simulations), {:.1} s",
             r.row,
             r.efficiency,
             r.baseline,

@@ -31,9 +31,10 @@ pub struct Optimized {
     pub feasible: bool,
     /// SLSQP iterations (accepted steps).
     pub iterations: usize,
-    /// Gradient runs (one per iterate, the start's included).
+    /// Gradient runs (the start, each line search's full step, each accepted
+    /// shorter step).
     pub gradients: usize,
-    /// Plain simulations (line-search trial points).
+    /// Plain simulations (trial points after a backtrack).
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
@@ -184,7 +185,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
         "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
         "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
-        "trial_simulations": outcome.simulations, "evaluations": outcome.history.len(),
+        "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
         "seconds": seconds, "status": outcome.status,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
@@ -425,7 +426,7 @@ pub struct StudyRow {
     pub iterations: usize,
     /// Gradient runs (row 1: none).
     pub gradients: usize,
-    /// Plain simulations (row 1: one).
+    /// Plain simulations (trial points after a backtrack; row 1: its one run).
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
@@ -515,7 +516,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             }
         };
         eprintln!(
-            "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} trial simulations, {:.1} s",
+            "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} plain simulations, {:.1} s",
             row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
         );
         done.push(row);
@@ -542,13 +543,13 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
         "feasible",
         "iterations",
         "gradient_runs",
-        "trial_simulations",
+        "plain_simulations",
         "seconds",
         "title",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
-         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | iterations | gradient runs | trial simulations | s |\n\
+         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | iterations | gradient runs | plain simulations | s |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {

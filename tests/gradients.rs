@@ -108,7 +108,7 @@ fn direct_matches_dual_numbers_for_sinusoids() {
 }
 
 /// The same for splines: all four modes as 7-knot splines (28 variables, one run of
-/// 32 directions) on the paper's lattice and run at k = 0.75. And the grouping of
+/// 28 directions) on the paper's lattice and run at k = 0.75. And the grouping of
 /// variables into runs: 28 variables in runs of at most 5 (six runs, widths 8 and 4)
 /// give the one run's gradients to roundoff (coarse lattice, short run).
 #[test]

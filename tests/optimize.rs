@@ -147,22 +147,20 @@ fn bend1_bound_reaches_the_deflection_limit() {
     assert!(below < 0.0, "KS at 0.6c: {below}");
 }
 
-/// SLSQP asks for gradients only at its iterates: a line-search trial point after a
-/// backtrack gets a plain simulation (one run instead of a gradient run), and its
-/// values are the gradient run's values at the same point. The counts add up: one
-/// gradient run per iterate and the start; a trial point that becomes an iterate is
-/// one history entry (its gradients added), the others stay plain.
+/// NLopt's SLSQP asks for gradients at the start and at each line search's full step
+/// only: after a backtrack, the shorter trial points get plain simulations (one run
+/// instead of a gradient run), with the gradient run's values at the same point; the
+/// accepted one gets its gradients added to its entry. Fewer iterations than gradient
+/// runs once a full step was rejected.
 #[test]
 fn trial_points_are_plain_simulations() {
-    // Coarse Table 3 row 3 (bending alone at k = 0.75) backtracks twice in 11 iterations.
+    // Coarse Table 3 row 3 (bending alone at k = 0.75) backtracks in its line searches.
     let problem = Problem::new(shipped("table3-row3.toml", &COARSE)).expect("problem");
     let outcome = optimize(&problem, &problem.start(), 40, &mut |_| {});
-    assert_eq!(outcome.gradients, outcome.iterations + 1);
+    assert!(outcome.simulations > 0, "no backtrack: the test needs one");
+    assert!(outcome.iterations < outcome.gradients, "{outcome:?}");
     let plain: Vec<_> = outcome.history.iter().filter(|e| !e.gradient).collect();
     assert!(!plain.is_empty(), "no trial point left plain: the test needs one");
-    assert!(plain.len() <= outcome.simulations);
-    let with_gradients = outcome.history.iter().filter(|e| e.gradient).count();
-    assert_eq!(with_gradients, outcome.gradients, "one gradient run per design point, none repeated");
     for e in &outcome.history {
         let n = if e.gradient { problem.variables.len() } else { 0 };
         assert_eq!(e.g.efficiency.1.len(), n);

@@ -462,7 +462,7 @@ pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             out.push(Action::Worker(Command::Gradient));
         }
         let l = ui.label("Optimize for");
-        ui.add(egui::DragValue::new(&mut st.optimize_evaluations).range(1..=200).suffix(" simulations"))
+        ui.add(egui::DragValue::new(&mut st.optimize_evaluations).range(1..=200).suffix(" evaluations"))
             .labelled_by(l.id);
     });
     ui.horizontal(|ui| {

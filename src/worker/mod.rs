@@ -38,7 +38,7 @@ pub enum Command {
     /// Differentiate the cycle means with respect to every scheduled coefficient of
     /// the current design (the direct method; answered by [`Event::Gradient`]).
     Gradient,
-    /// Optimize the current design for at most this many simulations (SLSQP, as
+    /// Optimize the current design for at most this many evaluations (SLSQP, as
     /// `flapwing optimize`), then run the result ([`Event::Optimized`]); progress comes
     /// as [`Event::OptimizerStep`]. [`Worker::stop_optimizing`] ends it early.
     Optimize(u32),

@@ -6,10 +6,11 @@
 //!
 //! The solver is NLopt's SLSQP (the closest to the paper's fmincon SQP), with a
 //! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1].
-//! SLSQP asks for gradients only at its iterates (the start and each accepted step);
-//! its line-search trial points get a plain simulation, and a trial point that is
-//! accepted gets its gradients then (the direct method, see [`super::sensitivity`]).
-//! Each evaluation is cached for the objective and the constraint callbacks.
+//! NLopt's SLSQP asks for gradients at the start and at the first trial point of each
+//! line search (the full step); after a backtrack the shorter trial points come
+//! without, so they get a plain simulation, and the one accepted gets its gradients
+//! then (the direct method, see [`super::sensitivity`]). Each evaluation is cached for
+//! the objective and the constraint callbacks.
 
 use super::loads::Means;
 use super::params::Params;
@@ -342,11 +343,13 @@ pub struct Outcome {
     /// Every evaluated design point in order (a trial point that became an iterate is
     /// one entry, its values from the gradient run).
     pub history: Vec<Evaluation>,
-    /// SLSQP iterations: the accepted steps (gradient evaluations after the start's).
+    /// SLSQP iterations: the accepted steps, counted from the order of the
+    /// evaluations (see `Steps`).
     pub iterations: usize,
-    /// Plain simulations (trial points, without gradients).
+    /// Plain simulations (trial points after a backtrack, without gradients).
     pub simulations: usize,
-    /// Gradient runs (the start's included).
+    /// Gradient runs (the start, each line search's full step, each accepted
+    /// shorter step).
     pub gradients: usize,
     /// Index into `history` of the best feasible point (highest η with violation ≤ tol).
     pub best: Option<usize>,
@@ -384,7 +387,14 @@ pub fn optimize_until(
 ) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
-    let state = RefCell::new(State { history: Vec::new(), best: None, on_eval, simulations: 0, gradients: 0 });
+    let state = RefCell::new(State {
+        history: Vec::new(),
+        best: None,
+        on_eval,
+        simulations: 0,
+        gradients: 0,
+        steps: Steps::default(),
+    });
     // Evaluate at the unscaled point, reusing an evaluation of the same point (and
     // adding the gradients to a trial point's values when they are asked for).
     let eval_at = |y: &[f64], want_gradient: bool| -> Option<usize> {
@@ -399,12 +409,18 @@ pub fn optimize_until(
         if stop() {
             return None;
         }
-        let e = if want_gradient { problem.evaluate(&x) } else { problem.evaluate_value(&x) }.ok()?;
+        let result = if want_gradient { problem.evaluate(&x) } else { problem.evaluate_value(&x) };
+        match (want_gradient, known) {
+            (true, None) => st.steps.full_step(),
+            (true, Some(_)) => st.steps.shorter_step_accepted(),
+            (false, _) => st.steps.backtracked(),
+        }
         if want_gradient {
             st.gradients += 1;
         } else {
             st.simulations += 1;
         }
+        let e = result.ok()?;
         let i = match known {
             Some(i) => {
                 st.history[i] = e;
@@ -466,7 +482,13 @@ pub fn optimize_until(
         let _ = opt.add_inequality_mconstraint(m, constraint, (), &vec![CONSTRAINT_TOLERANCE; m]);
     }
     let mut y: Vec<f64> = (0..n).map(|k| x0[k] / scale[k]).collect();
-    let status = match opt.optimize(&mut y) {
+    let result = opt.optimize(&mut y);
+    // NLopt checks ftol and xtol only on completing a line search.
+    let converged = matches!(
+        result,
+        Ok((nlopt::SuccessState::Success | nlopt::SuccessState::FtolReached | nlopt::SuccessState::XtolReached, _))
+    );
+    let status = match result {
         _ if stop() => "stopped by the user".to_string(),
         Ok((s, _)) => format!("{s:?}"),
         Err((f, _)) => format!("stopped: {f:?}"),
@@ -474,7 +496,7 @@ pub fn optimize_until(
     drop(opt);
     let st = state.into_inner();
     Outcome {
-        iterations: st.gradients.saturating_sub(1),
+        iterations: st.steps.finish(converged),
         simulations: st.simulations,
         gradients: st.gradients,
         history: st.history,
@@ -492,4 +514,81 @@ struct State<'a> {
     simulations: usize,
     /// Gradient runs.
     gradients: usize,
+    /// SLSQP's accepted steps.
+    steps: Steps,
+}
+
+/// SLSQP's accepted steps, counted from the order of the evaluations NLopt 2.9's
+/// driver asks for (`slsqp.c`): the start and the first trial point of each line
+/// search (the full step) with gradients; if the full step is accepted, the next
+/// request is the next line search's full step; if not, shorter trial points follow
+/// without gradients, and the accepted one is asked for again with gradients.
+#[derive(Debug, Default)]
+struct Steps {
+    accepted: usize,
+    /// A full step was evaluated last (accepted if the next request is a full step).
+    pending: bool,
+    started: bool,
+}
+
+impl Steps {
+    /// Gradients at a new point: the start, or a line search's full step.
+    fn full_step(&mut self) {
+        self.accepted += usize::from(self.pending);
+        self.pending = self.started;
+        self.started = true;
+    }
+    /// A trial point without gradients: the last full step was rejected.
+    fn backtracked(&mut self) {
+        self.pending = false;
+    }
+    /// Gradients asked for at a trial point: it is the accepted step.
+    fn shorter_step_accepted(&mut self) {
+        self.accepted += 1;
+        self.pending = false;
+    }
+    /// The count, the last full step included if the run converged (NLopt tests ftol
+    /// and xtol only after accepting a step; at the evaluation limit it is unknown).
+    fn finish(&self, converged: bool) -> usize {
+        self.accepted + usize::from(self.pending && converged)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Steps;
+
+    /// Full steps accepted at once, then convergence: three steps after the start.
+    #[test]
+    fn full_steps_count_when_the_next_full_step_comes() {
+        let mut s = Steps::default();
+        for _ in 0..4 {
+            s.full_step();
+        }
+        assert_eq!(s.finish(true), 3);
+        assert_eq!(s.finish(false), 2, "at the evaluation limit the last full step is unknown");
+    }
+
+    /// start, a rejected full step, two shorter trials, the second accepted, then a
+    /// full step accepted and the next one cut off by the evaluation limit: 2 steps.
+    #[test]
+    fn a_backtrack_counts_once() {
+        let mut s = Steps::default();
+        s.full_step(); // start
+        s.full_step(); // full step, rejected
+        s.backtracked();
+        s.backtracked();
+        s.shorter_step_accepted();
+        s.full_step(); // accepted (the next full step follows)
+        s.full_step(); // unknown
+        assert_eq!(s.finish(false), 2);
+    }
+
+    /// The start alone is no step, converged or not.
+    #[test]
+    fn the_start_is_no_step() {
+        let mut s = Steps::default();
+        s.full_step();
+        assert_eq!(s.finish(true), 0);
+    }
 }

@@ -2,7 +2,8 @@
 //! functions) by the direct method for 2, 14 and 28 design variables against one
 //! simulation of the same case, the dual-number reference, and where the direct
 //! method's time goes: the Biot–Savart kernel with its hand-derived derivatives at
-//! 2, 4, 16 and 32 tangent directions against the value kernel on the same pairs.
+//! 2, 4, 16 and 32 tangent directions against the value kernel on the same pairs, and
+//! on a wake-sized lattice summed per vertex against per segment.
 //!
 //! And whole optimizations with their simulation counts (`optimize_row`).
 //!
@@ -96,6 +97,55 @@ fn kernel_tangent<const N: usize>(b: divan::Bencher) {
     b.bench_local(|| {
         out.zeroed(pts.len());
         add_induced_tangent(&[&segs], &pts, 1e-6, &mut out);
+        divan::black_box(out.u[0].d[0])
+    });
+}
+
+/// A wake-sized lattice in both forms: 50 x 11 corners (550, the points too) with their
+/// mirror images, 2078 segments, as lattice sets (vertices recorded) and as the same
+/// segments pushed one by one.
+fn lattice<const N: usize>() -> ([Segments<Tangent<N>>; 2], [Segments<Tangent<N>>; 2], Points<Tangent<N>>) {
+    use flapwing::core::lattice::push_lattice_segments;
+    let (rows, cols) = (50, 11);
+    let t = |x: f64, k: usize| {
+        let mut t = Tangent::<N>::constant(x);
+        t.d = std::array::from_fn(|d| ((k + d) as f64).sin());
+        t
+    };
+    let corners: Vec<Vec3<Tangent<N>>> = (0..rows * cols)
+        .map(|k| {
+            let (i, j) = ((k / cols) as f64, (k % cols) as f64);
+            Vec3::new(t(0.1 * i, k), t(0.3 * j + 0.01 * i, k + 1), t(0.1 * (0.3 * i).sin(), k + 2))
+        })
+        .collect();
+    let gamma: Vec<Tangent<N>> = (0..(rows - 1) * (cols - 1)).map(|k| t((0.1 * k as f64).cos(), k + 3)).collect();
+    let (mut span, mut chord) = (Segments::new(), Segments::new());
+    push_lattice_segments(&corners, &gamma, rows, cols, true, Some(&mut span), Some(&mut chord));
+    let loose = |s: &Segments<Tangent<N>>| {
+        let mut l = Segments::new();
+        for k in 0..s.len() {
+            l.push(s.a(k), s.b(k), s.gamma(k));
+        }
+        l
+    };
+    let plain = [loose(&span), loose(&chord)];
+    let mut pts = Points::default();
+    for &c in &corners {
+        pts.push(c);
+    }
+    ([span, chord], plain, pts)
+}
+
+/// The tangent kernel on the wake-sized lattice: summed per vertex (`lattice`) and per
+/// segment (`segments`, the same segments without their vertices), side by side.
+#[divan::bench(consts = [8, 16, 28, 32], args = ["lattice", "segments"])]
+fn kernel_tangent_wake<const N: usize>(b: divan::Bencher, form: &str) {
+    let (lat, plain, pts) = lattice::<N>();
+    let sets = if form == "lattice" { [&lat[0], &lat[1]] } else { [&plain[0], &plain[1]] };
+    let mut out = Velocities::default();
+    b.bench_local(|| {
+        out.zeroed(pts.len());
+        add_induced_tangent(&sets, &pts, 1e-6, &mut out);
         divan::black_box(out.u[0].d[0])
     });
 }

@@ -37,28 +37,34 @@ pub struct Segments<T> {
     by: Vec<T>,
     bz: Vec<T>,
     gamma: Vec<T>,
+    /// Each segment's end vertices, numbered per set across the lattices pushed into
+    /// it (see [`Segments::push_lattice_edge`]); `[0, 0]` for a plain [`Segments::push`].
+    ends: Vec<[u32; 2]>,
+    /// Whether segment `k` is a mirror image: its ends are the images in y = 0 of the
+    /// vertices `ends[k]`, and it shares the circulation of segment `k − 1`.
+    image: Vec<bool>,
+    /// Vertices numbered so far: the next lattice's first vertex.
+    vertices: u32,
+    /// Whether some segment came from a plain push (no vertices recorded).
+    loose: bool,
 }
 
-default_without_bound!(Segments { ax, ay, az, bx, by, bz, gamma });
+default_without_bound!(Segments { ax, ay, az, bx, by, bz, gamma, ends, image, vertices, loose });
 
 impl<T: Real> Segments<T> {
     /// An empty set.
     pub fn new() -> Self {
-        Self {
-            ax: Vec::new(),
-            ay: Vec::new(),
-            az: Vec::new(),
-            bx: Vec::new(),
-            by: Vec::new(),
-            bz: Vec::new(),
-            gamma: Vec::new(),
-        }
+        Self::default()
     }
     /// Remove all segments, keeping the storage.
     pub fn clear(&mut self) {
         for v in [&mut self.ax, &mut self.ay, &mut self.az, &mut self.bx, &mut self.by, &mut self.bz, &mut self.gamma] {
             v.clear();
         }
+        self.ends.clear();
+        self.image.clear();
+        self.vertices = 0;
+        self.loose = false;
     }
     /// Number of segments.
     pub fn len(&self) -> usize {
@@ -70,6 +76,36 @@ impl<T: Real> Segments<T> {
     }
     /// Add the segment `a -> b` of circulation `gamma` (m²/s).
     pub fn push(&mut self, a: Vec3<T>, b: Vec3<T>, gamma: T) {
+        self.push_with_ends(a, b, gamma, [0, 0], false);
+        self.loose = true;
+    }
+    /// Number `count` new vertices (a lattice's nodes) and return the first one's
+    /// number, for [`Segments::push_lattice_edge`].
+    pub fn begin_lattice(&mut self, count: usize) -> u32 {
+        let first = self.vertices;
+        match u32::try_from(count).ok().and_then(|c| first.checked_add(c)) {
+            Some(next) => self.vertices = next,
+            // Past 2^32 vertices the numbers would repeat: the set is kernelled as
+            // plain segments.
+            None => self.loose = true,
+        }
+        first
+    }
+    /// Add the lattice edge from vertex `ia` at `a` to vertex `ib` at `b` and, if
+    /// `mirror`, its image in y = 0 (as [`Segments::push_mirrored`]). Recording the
+    /// vertices lets the tangent kernel sum each target point's sensitivity to a
+    /// vertex over the segments that meet there before contracting it with the
+    /// vertex's tangents (see [`add_induced_tangent`]).
+    pub fn push_lattice_edge(&mut self, a: Vec3<T>, b: Vec3<T>, gamma: T, [ia, ib]: [u32; 2], mirror: bool) {
+        debug_assert!(self.loose || (ia < self.vertices && ib < self.vertices), "vertex {ia} or {ib} not numbered");
+        self.push_with_ends(a, b, gamma, [ia, ib], false);
+        if mirror {
+            self.push_with_ends(b.mirror_y(), a.mirror_y(), gamma, [ib, ia], true);
+        }
+    }
+    fn push_with_ends(&mut self, a: Vec3<T>, b: Vec3<T>, gamma: T, ends: [u32; 2], image: bool) {
+        self.ends.push(ends);
+        self.image.push(image);
         self.ax.push(a.x);
         self.ay.push(a.y);
         self.az.push(a.z);
@@ -92,6 +128,11 @@ impl<T: Real> Segments<T> {
         ] {
             dst.extend(src.drain(..k));
         }
+        front.ends.extend(self.ends.drain(..k));
+        front.image.extend(self.image.drain(..k));
+        debug_assert!(self.image.first() != Some(&true), "an image split from its segment");
+        front.vertices = self.vertices;
+        front.loose = self.loose;
     }
     /// Start point of segment `k`.
     pub fn a(&self, k: usize) -> Vec3<T> {
@@ -314,9 +355,12 @@ fn kernel<T: Real>(segs: &Segments<T>, px: &[T], py: &[T], pz: &[T], core2: T, u
 /// summed over the segments first and applied once per point; per pair and direction
 /// only the segment's motion is contracted:
 /// `(dg h − g∇_r1 h · dA − g∇_r2 h · dB) c − g h (dA × r2 + r1 × dB)`.
-/// Where `|ri| = 0` the term `ri/|ri|` is taken as zero, as `norm_from_squared` does
-/// for the value. Parallel over chunks of points like the value kernel, with the same
-/// summation order whatever the chunking.
+/// For a lattice set (vertices recorded by [`Segments::push_lattice_edge`]) the
+/// segment-motion terms are summed per vertex and per circulation before the
+/// contraction (`tangent_kernel_lattice`), so the work per direction scales with the
+/// vertices, not the segments. Where `|ri| = 0` the term `ri/|ri|` is taken as zero,
+/// as `norm_from_squared` does for the value. Parallel over chunks of points like the
+/// value kernel, with the same summation order whatever the chunking.
 pub fn add_induced_tangent<const N: usize>(
     sets: &[&Segments<Tangent<N>>],
     pts: &Points<Tangent<N>>,
@@ -328,6 +372,10 @@ pub fn add_induced_tangent<const N: usize>(
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>() * (1 + N / 4);
     let tasks = if pairs < SERIAL_PAIRS { 1 } else { 4 * rayon::current_num_threads() };
     let chunk = n.div_ceil(tasks).max(MIN_CHUNK);
+    // The lattices' vertex forms, once for all chunks (none for few points or
+    // directions, where the pairwise and factored kernels are cheaper).
+    let forms: Vec<Option<VertexForm<N>>> =
+        if N >= FACTOR_FROM && n >= BLOCK { sets.iter().map(|s| VertexForm::of(s)).collect() } else { Vec::new() };
     out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
@@ -339,8 +387,14 @@ pub fn add_induced_tangent<const N: usize>(
                 return;
             }
             let mut jacobian = vec![[0.0; 9]; u.len()];
-            for segs in sets {
-                tangent_kernel(segs, p, core2, [u, v, w], &mut jacobian);
+            let (mut jv, mut kv) = (Vec::new(), Vec::new());
+            for (k, segs) in sets.iter().enumerate() {
+                match forms.get(k).and_then(Option::as_ref) {
+                    Some(form) => {
+                        tangent_kernel_lattice(segs, form, p, core2, [u, v, w], &mut jacobian, &mut jv, &mut kv)
+                    }
+                    None => tangent_kernel(segs, p, core2, [u, v, w], &mut jacobian),
+                }
             }
             apply_point_motion(p, &jacobian, [u, v, w]);
         },
@@ -363,6 +417,14 @@ struct Pair {
 
 #[inline(always)]
 fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> Option<Pair> {
+    let (ok, terms) = pair_terms(p, a, b, r0, core, two_core, g);
+    ok.then_some(terms)
+}
+
+/// [`pair`] without a branch (so that it vectorises over points): the terms, and
+/// whether they count (`den > TINY`, false for a NaN).
+#[inline(always)]
+fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> (bool, Pair) {
     let r1 = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
     let r2 = [p[0] - b[0], p[1] - b[1], p[2] - b[2]];
     let sq1 = r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2];
@@ -372,9 +434,6 @@ fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core
     let pp = r1n * r2n;
     let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
     let den = pp * (pp + ss) + core;
-    if den.is_nan() || den <= TINY {
-        return None;
-    }
     let inv = 1.0 / den;
     // r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero derivative).
     let i1 = if r1n > 0.0 { 1.0 / r1n } else { 0.0 };
@@ -385,7 +444,7 @@ fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core
     let g1 = std::array::from_fn(|k| g * (r1[k] * i1 - h * (r1[k] * a1 + r2[k] * pp + two_core * r0[k])) * inv);
     let g2 = std::array::from_fn(|k| g * (r2[k] * i2 - h * (r2[k] * a2 + r1[k] * pp - two_core * r0[k])) * inv);
     let c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]];
-    Some(Pair { r1, r2, h, f: g * h, g1, g2, c })
+    (den > TINY, Pair { r1, r2, h, f: g * h, g1, g2, c })
 }
 
 /// From this many directions on, the point's motion is factored out of the pairs
@@ -422,21 +481,7 @@ fn tangent_kernel<const N: usize>(
             };
             // −g ∇_r1 h and −g ∇_r2 h (the signs of dr1 = −dA, dr2 = −dB).
             let (g1, g2) = (g1.map(|x| -x), g2.map(|x| -x));
-            // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]×.
-            let gp = [-(g1[0] + g2[0]), -(g1[1] + g2[1]), -(g1[2] + g2[2])];
-            let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
-            let jac = &mut jacobian[i];
-            for (row, ck) in c.iter().enumerate() {
-                for col in 0..3 {
-                    jac[3 * row + col] += ck * gp[col];
-                }
-            }
-            jac[1] -= fr0[2];
-            jac[2] += fr0[1];
-            jac[3] += fr0[2];
-            jac[5] -= fr0[0];
-            jac[6] -= fr0[1];
-            jac[7] += fr0[0];
+            add_point_motion(&mut jacobian[i], c, g1, g2, f, r0);
             let (fr1, fr2) = ([f * r1[0], f * r1[1], f * r1[2]], [f * r2[0], f * r2[1], f * r2[2]]);
             let (nr1, nr2) = (fr1.map(|x| -x), fr2.map(|x| -x));
             let (ou, ov, ow) = (&mut u[i], &mut v[i], &mut w[i]);
@@ -466,6 +511,244 @@ fn tangent_kernel<const N: usize>(
             }
         }
     }
+}
+
+/// Add one pair's point-motion matrix `c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]×` (row-major)
+/// to `jac`, given `g1 = −g∇_r1 h`, `g2 = −g∇_r2 h`.
+#[inline(always)]
+fn add_point_motion(jac: &mut [f64; 9], c: [f64; 3], g1: [f64; 3], g2: [f64; 3], f: f64, r0: [f64; 3]) {
+    let gp = [-(g1[0] + g2[0]), -(g1[1] + g2[1]), -(g1[2] + g2[2])];
+    let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
+    for (row, ck) in c.iter().enumerate() {
+        for col in 0..3 {
+            jac[3 * row + col] += ck * gp[col];
+        }
+    }
+    jac[1] -= fr0[2];
+    jac[2] += fr0[1];
+    jac[3] += fr0[2];
+    jac[5] -= fr0[0];
+    jac[6] -= fr0[1];
+    jac[7] += fr0[0];
+}
+
+/// Points per block of the lattice kernel: its per-vertex matrices for a block stay
+/// in cache (about 0.3 MB for the paper case's wake).
+const BLOCK: usize = 8;
+
+/// A lattice set's segments in vertex form for [`tangent_kernel_lattice`]: the
+/// vertices it uses renumbered from 0 with their tangents, each segment's local ends,
+/// and its circulation slot (an image shares its segment's).
+struct VertexForm<const N: usize> {
+    ends: Vec<[usize; 2]>,
+    slot: Vec<usize>,
+    /// Tangents of each vertex's x, y, z (the vertex itself, not its image).
+    dv: Vec<[[f64; N]; 3]>,
+    /// Tangent of each slot's circulation.
+    dg: Vec<[f64; N]>,
+}
+
+impl<const N: usize> VertexForm<N> {
+    /// `None` for a set with segments of no recorded vertex (or an image first).
+    fn of(segs: &Segments<Tangent<N>>) -> Option<Self> {
+        if segs.loose || segs.is_empty() {
+            return None;
+        }
+        let mut local = vec![usize::MAX; segs.vertices as usize];
+        let mut form = Self {
+            ends: Vec::with_capacity(segs.len()),
+            slot: Vec::with_capacity(segs.len()),
+            dv: Vec::new(),
+            dg: Vec::new(),
+        };
+        for s in 0..segs.len() {
+            let image = segs.image[s];
+            if !image {
+                form.dg.push(segs.gamma[s].d);
+            }
+            form.slot.push(form.dg.len().checked_sub(1)?);
+            let ends = [(segs.ends[s][0], segs.a(s)), (segs.ends[s][1], segs.b(s))].map(|(id, p)| {
+                let id = id as usize;
+                // An image's end moves as the vertex's image: y's tangent negated.
+                let y = if image { p.y.d.map(|x| -x) } else { p.y.d };
+                if local[id] == usize::MAX {
+                    local[id] = form.dv.len();
+                    form.dv.push([p.x.d, y, p.z.d]);
+                }
+                debug_assert!(form.dv[local[id]] == [p.x.d, y, p.z.d], "vertex {id} moves two ways");
+                local[id]
+            });
+            if ends[0] == ends[1] {
+                return None;
+            }
+            form.ends.push(ends);
+        }
+        Some(form)
+    }
+}
+
+/// Mutable references to two different elements (`a != b`).
+fn two_mut<T>(v: &mut [T], a: usize, b: usize) -> (&mut T, &mut T) {
+    debug_assert_ne!(a, b);
+    if a < b {
+        let (x, y) = v.split_at_mut(b);
+        (&mut x[a], &mut y[0])
+    } else {
+        let (x, y) = v.split_at_mut(a);
+        (&mut y[0], &mut x[b])
+    }
+}
+
+/// The tangent kernel for a lattice set (from [`FACTOR_FROM`] directions on): the
+/// segment-motion terms of [`add_induced_tangent`] are linear in the motion of the
+/// segment's two vertices, `(c ⊗ (−g∇_r1 h) + [f r2]×) dA + (c ⊗ (−g∇_r2 h) − [f r1]×) dB`,
+/// and a wake or wing vertex is the end of up to four segments and of their images.
+/// So for a block of points the 3 x 3 matrices are summed per vertex (and the
+/// circulation terms `h c dΓ/(4π)` per circulation, an image sharing its segment's),
+/// then contracted with the vertices' tangents: about 9 operations per vertex and 3
+/// per circulation for each direction, against 22 per segment pairwise (a quarter
+/// as many vertices as segments with images, half as many circulations).
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn tangent_kernel_lattice<const N: usize>(
+    segs: &Segments<Tangent<N>>,
+    form: &VertexForm<N>,
+    [px, py, pz]: [&[Tangent<N>]; 3],
+    core2: f64,
+    [u, v, w]: [&mut [Tangent<N>]; 3],
+    jacobian: &mut [[f64; 9]],
+    jv: &mut Vec<[[f64; BLOCK]; 9]>,
+    kv: &mut Vec<[[f64; BLOCK]; 3]>,
+) {
+    let n = px.len();
+    let (py, pz, u, v, w, jacobian) = (&py[..n], &pz[..n], &mut u[..n], &mut v[..n], &mut w[..n], &mut jacobian[..n]);
+    for i0 in (0..n).step_by(BLOCK) {
+        let b = BLOCK.min(n - i0);
+        // The block's points across the lanes (a short last block repeats its last
+        // point; those lanes are never read back).
+        let lane = |l: usize| i0 + l.min(b - 1);
+        let p: [[f64; BLOCK]; 3] = [
+            std::array::from_fn(|l| px[lane(l)].v),
+            std::array::from_fn(|l| py[lane(l)].v),
+            std::array::from_fn(|l| pz[lane(l)].v),
+        ];
+        jv.clear();
+        jv.resize(form.dv.len(), [[0.0; BLOCK]; 9]);
+        kv.clear();
+        kv.resize(form.dg.len(), [[0.0; BLOCK]; 3]);
+        let mut sums = BlockSums { jac: [[0.0; BLOCK]; 9], val: [[0.0; BLOCK]; 3] };
+        for s in 0..segs.len() {
+            let a = [segs.ax[s].v, segs.ay[s].v, segs.az[s].v];
+            let bb = [segs.bx[s].v, segs.by[s].v, segs.bz[s].v];
+            let [ea, eb] = form.ends[s];
+            let ysign = if segs.image[s] { -1.0 } else { 1.0 };
+            let (ka, kb) = two_mut(jv, ea, eb);
+            let segment = [a, bb, [segs.gamma[s].v * FOUR_PI_INV, core2, ysign]];
+            lattice_lanes(&p, segment, ka, kb, &mut kv[form.slot[s]], &mut sums);
+        }
+        for ii in 0..b {
+            let i = i0 + ii;
+            for k in 0..9 {
+                jacobian[i][k] += sums.jac[k][ii];
+            }
+            u[i].v += sums.val[0][ii];
+            v[i].v += sums.val[1][ii];
+            w[i].v += sums.val[2][ii];
+            for (row, out) in [&mut u[i].d, &mut v[i].d, &mut w[i].d].into_iter().enumerate() {
+                contract_lane(out, jv, &form.dv, kv, &form.dg, row, ii);
+            }
+        }
+    }
+}
+
+/// A block's point-motion matrices and velocities, lane by lane.
+struct BlockSums {
+    jac: [[f64; BLOCK]; 9],
+    val: [[f64; BLOCK]; 3],
+}
+
+/// One segment against a block of points, straight-line code over the lanes
+/// (vectorised; its own function so that the sums it adds to cannot alias): the
+/// terms of `pair`, zeroed where it gives `None`, added to the point-motion matrices
+/// and velocities, the two ends' matrices `ka`, `kb` and the circulation's `kk`.
+/// `segment` is `[A, B, [Γ/(4π), δ², ±1 (−1 for an image)]]`.
+#[inline(never)]
+fn lattice_lanes(
+    p: &[[f64; BLOCK]; 3],
+    [a, bb, [g, core2, ysign]]: [[f64; 3]; 3],
+    ka: &mut [[f64; BLOCK]; 9],
+    kb: &mut [[f64; BLOCK]; 9],
+    kk: &mut [[f64; BLOCK]; 3],
+    sums: &mut BlockSums,
+) {
+    let two_core = 2.0 * core2;
+    let r0 = [bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]];
+    let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
+    for l in 0..BLOCK {
+        let (ok, Pair { r1, r2, h, f, g1, g2, c }) =
+            pair_terms([p[0][l], p[1][l], p[2][l]], a, bb, r0, core, two_core, g);
+        // Zeroed where `pair` gives `None`: −g ∇_r1 h, −g ∇_r2 h, c, h, f.
+        let zero_unless = |x: f64| if ok { x } else { 0.0 };
+        let (g1, g2, c) = (g1.map(|x| zero_unless(-x)), g2.map(|x| zero_unless(-x)), c.map(zero_unless));
+        let (h, f) = (zero_unless(h), zero_unless(f));
+        let (r1, r2) = (r1.map(zero_unless), r2.map(zero_unless));
+        // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]×.
+        let gp = [-(g1[0] + g2[0]), -(g1[1] + g2[1]), -(g1[2] + g2[2])];
+        let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
+        for row in 0..3 {
+            for col in 0..3 {
+                sums.jac[3 * row + col][l] += c[row] * gp[col];
+            }
+            sums.val[row][l] += f * c[row];
+            kk[row][l] += h * FOUR_PI_INV * c[row];
+        }
+        sums.jac[1][l] -= fr0[2];
+        sums.jac[2][l] += fr0[1];
+        sums.jac[3][l] += fr0[2];
+        sums.jac[5][l] -= fr0[0];
+        sums.jac[6][l] -= fr0[1];
+        sums.jac[7][l] += fr0[0];
+        // The ends: c ⊗ q + [r]×, the y column times ysign; r = f r2 at A, −f r1 at B.
+        let fr2 = [f * r2[0], f * r2[1], f * r2[2]];
+        let fr1 = [-f * r1[0], -f * r1[1], -f * r1[2]];
+        for (m, q, r) in [(&mut *ka, g1, fr2), (&mut *kb, g2, fr1)] {
+            let x = [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]];
+            for row in 0..3 {
+                m[3 * row][l] += c[row] * q[0] + x[row][0];
+                m[3 * row + 1][l] += ysign * (c[row] * q[1] + x[row][1]);
+                m[3 * row + 2][l] += c[row] * q[2] + x[row][2];
+            }
+        }
+    }
+}
+
+/// Lane `ii`'s row `row` of the block's vertex and circulation sums, contracted with
+/// the tangents, added to `out` (its own function: `out` cannot alias the tables, so
+/// the loop over the directions is vectorised).
+#[inline(never)]
+fn contract_lane<const N: usize>(
+    out: &mut [f64; N],
+    jv: &[[[f64; BLOCK]; 9]],
+    dv: &[[[f64; N]; 3]],
+    kv: &[[[f64; BLOCK]; 3]],
+    dg: &[[f64; N]],
+    row: usize,
+    ii: usize,
+) {
+    let mut acc = *out;
+    for (j, dv) in jv.iter().zip(dv) {
+        let (jx, jy, jz) = (j[3 * row][ii], j[3 * row + 1][ii], j[3 * row + 2][ii]);
+        for d in 0..N {
+            acc[d] = jx.mul_add(dv[0][d], jy.mul_add(dv[1][d], jz.mul_add(dv[2][d], acc[d])));
+        }
+    }
+    for (k, dg) in kv.iter().zip(dg) {
+        let kr = k[row][ii];
+        for d in 0..N {
+            acc[d] = kr.mul_add(dg[d], acc[d]);
+        }
+    }
+    *out = acc;
 }
 
 /// The serial tangent kernel for few directions (below [`FACTOR_FROM`]): outer loop
@@ -724,6 +1007,68 @@ mod tests {
                             t.d[d],
                             r.eps
                         );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The lattice kernel (vertex sums) equals the factored kernel on the same
+    /// segments pushed one by one: a mirrored lattice, split as the wake's attached
+    /// row is, against 13 points (a short last block) that include a lattice vertex and
+    /// an image vertex. 1e-12 relative: the same terms summed in another order.
+    #[test]
+    fn lattice_kernel_equals_segment_kernel() {
+        use crate::core::lattice::push_lattice_segments;
+        const N: usize = 9;
+        let (rows, cols) = (4, 5);
+        let t = |v: f64, salt: f64| {
+            let mut x = Tangent::<N>::constant(v);
+            x.d = std::array::from_fn(|d| ((d as f64 + 1.0) * v + salt).sin());
+            x
+        };
+        let corners: Vec<Vec3<Tangent<N>>> = (0..rows * cols)
+            .map(|k| {
+                let (i, j) = ((k / cols) as f64, (k % cols) as f64);
+                Vec3::new(t(0.3 * i + 0.02 * j, 0.0), t(0.25 * j + 0.1, 1.0), t(0.05 * (i * j).sin(), 2.0))
+            })
+            .collect();
+        let gamma: Vec<Tangent<N>> = (0..(rows - 1) * (cols - 1)).map(|k| t(0.4 + 0.1 * k as f64, 3.0)).collect();
+        let (mut span, mut chord, mut front) = (Segments::new(), Segments::new(), Segments::new());
+        push_lattice_segments(&corners, &gamma, rows, cols, true, Some(&mut span), Some(&mut chord));
+        span.split_front_into(2 * (cols - 1), &mut front);
+        // The same segments, pushed plainly.
+        let loose = |s: &Segments<Tangent<N>>| {
+            let mut l = Segments::new();
+            for k in 0..s.len() {
+                l.push(s.a(k), s.b(k), s.gamma(k));
+            }
+            l
+        };
+        let (lspan, lchord, lfront) = (loose(&span), loose(&chord), loose(&front));
+        for set in [&span, &chord, &front] {
+            assert!(VertexForm::of(set).is_some(), "a lattice set takes the vertex form");
+        }
+        assert!(VertexForm::of(&lspan).is_none(), "plain pushes keep the segment kernel");
+        let mut pts = Points::default();
+        for k in 0..11 {
+            let x = k as f64;
+            pts.push(Vec3::new(t(0.1 * x - 0.2, 4.0), t(0.13 * x - 0.6, 5.0), t(0.2 + 0.01 * x, 6.0)));
+        }
+        pts.push(corners[7]);
+        pts.push(corners[12].mirror_y());
+        for core2 in [0.0, 1e-3] {
+            let (mut a, mut b) = (Velocities::default(), Velocities::default());
+            a.zeroed(pts.len());
+            b.zeroed(pts.len());
+            add_induced_tangent(&[&front, &span, &chord], &pts, core2, &mut a);
+            add_induced_tangent(&[&lfront, &lspan, &lchord], &pts, core2, &mut b);
+            for i in 0..pts.len() {
+                for (x, y) in [(&a.u[i], &b.u[i]), (&a.v[i], &b.v[i]), (&a.w[i], &b.w[i])] {
+                    let scale = y.d.iter().fold(y.v.abs(), |m, d| m.max(d.abs())).max(1e-3);
+                    assert!((x.v - y.v).abs() < 1e-12 * scale, "point {i} value: {} vs {}", x.v, y.v);
+                    for d in 0..N {
+                        assert!((x.d[d] - y.d[d]).abs() < 1e-12 * scale, "point {i} dir {d}: {} vs {}", x.d[d], y.d[d]);
                     }
                 }
             }

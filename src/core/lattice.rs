@@ -119,19 +119,25 @@ pub fn push_lattice_segments<T: Real>(
         }
     };
     let at = |r: usize, j: usize| corners[r * cols + j];
+    // Vertex numbers: the set's first new vertex plus the node's index.
+    let id = |first: u32, r: usize, j: usize| first + (r * cols + j) as u32;
     if let Some(s) = spanwise {
+        let first = s.begin_lattice(corners.len());
         for r in 0..rows {
             for j in 0..pc {
                 let (ri, ji) = (r as isize, j as isize);
-                s.push_mirrored(at(r, j), at(r, j + 1), g(ri, ji) - g(ri - 1, ji), mirror);
+                let ends = [id(first, r, j), id(first, r, j + 1)];
+                s.push_lattice_edge(at(r, j), at(r, j + 1), g(ri, ji) - g(ri - 1, ji), ends, mirror);
             }
         }
     }
     if let Some(s) = chordwise {
+        let first = s.begin_lattice(corners.len());
         for r in 0..pr {
             for j in 0..cols {
                 let (ri, ji) = (r as isize, j as isize);
-                s.push_mirrored(at(r, j), at(r + 1, j), g(ri, ji - 1) - g(ri, ji), mirror);
+                let ends = [id(first, r, j), id(first, r + 1, j)];
+                s.push_lattice_edge(at(r, j), at(r + 1, j), g(ri, ji - 1) - g(ri, ji), ends, mirror);
             }
         }
     }

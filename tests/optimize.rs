@@ -16,7 +16,8 @@ fn twist_sinusoid_beats_the_baseline_at_k075() {
     let outcome = optimize(&problem, &problem.start(), 40, &mut |_| {});
     let best = &outcome.history[outcome.best.expect("a feasible design")];
     assert!(best.violation <= CONSTRAINT_TOLERANCE);
-    assert!(best.g.cl.0 >= problem.baseline.cl - CONSTRAINT_TOLERANCE);
+    // The lift constraint is relative to the baseline's: (C_L0 − C_L)/C_L0 ≤ tolerance.
+    assert!(best.g.cl.0 >= problem.baseline.cl * (1.0 - CONSTRAINT_TOLERANCE));
     assert!(
         best.efficiency() > problem.baseline.efficiency + 0.1,
         "{} vs {}",

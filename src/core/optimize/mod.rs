@@ -54,8 +54,8 @@ pub struct Evaluation {
     pub x: Vec<f64>,
     /// The functions and gradients there.
     pub g: Gradients,
-    /// Largest constraint violation (lift and thrust as coefficients, KS in chords);
-    /// 0 when feasible.
+    /// Largest constraint violation (lift and thrust relative to their limits, KS
+    /// as the constraint function); 0 when feasible.
     pub violation: f64,
     /// Whether `g` holds gradients (a line-search trial point has values only, and
     /// empty gradient vectors).
@@ -307,16 +307,23 @@ impl Problem {
             + harmonic
     }
 
-    /// Constraint values (≤ 0 feasible) and gradients (case units): lift, thrust, KS,
-    /// and for each `sin_cos` pair `(a² + b²)/bound² − 1` (the amplitude bound).
+    /// Constraint values (≤ 0 feasible) and gradients (case units): lift and thrust
+    /// relative to their limits, `(limit − C)/|limit|`, KS, and for each `sin_cos`
+    /// pair `(a² + b²)/bound² − 1` (the amplitude bound). Dimensionless and of order
+    /// one, as the objective: SLSQP starts its Hessian at the identity and applies one
+    /// tolerance to every constraint.
     fn constraints(&self, x: &[f64], g: &Gradients) -> Vec<(f64, Vec<f64>)> {
-        let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
+        // (limit − value)/|limit|: the gradient −d/|limit|.
+        let below = |min: f64, base: f64, (value, d): &(f64, Vec<f64>)| {
+            let r = magnitude(min, base);
+            ((min - value) / r, d.iter().map(|x| -x / r).collect::<Vec<f64>>())
+        };
         let mut c = Vec::new();
         if let Some(min) = self.settings.lift {
-            c.push((min.unwrap_or(self.baseline.cl) - g.cl.0, neg(&g.cl.1)));
+            c.push(below(min.unwrap_or(self.baseline.cl), self.baseline.cl, &g.cl));
         }
         if let Some(min) = self.settings.thrust {
-            c.push((min.unwrap_or(self.baseline.ct) - g.ct.0, neg(&g.ct.1)));
+            c.push(below(min.unwrap_or(self.baseline.ct), self.baseline.ct, &g.ct));
         }
         if self.settings.deflection {
             let last = g.ks.len().saturating_sub(1);
@@ -335,6 +342,12 @@ impl Problem {
         }
         c
     }
+}
+
+/// The size a limit or an objective is measured against: `|v|`, else `|fallback|`
+/// (a limit of zero), else 1.
+fn magnitude(v: f64, fallback: f64) -> f64 {
+    [v, fallback, 1.0].into_iter().map(f64::abs).find(|m| m.is_finite() && *m > 1e-12).unwrap_or(1.0)
 }
 
 /// How an optimization ended.
@@ -439,16 +452,20 @@ pub fn optimize_until(
             .max_by(|&a, &b| st.history[a].efficiency().total_cmp(&st.history[b].efficiency()));
         Some(i)
     };
+    // −η/|η_baseline|: of order one, as the scaled variables and constraints are
+    // (with −η alone, k = 0.1's η ≈ 0.2 made the identity start of SLSQP's Hessian
+    // too stiff: Table 2 row 5 took 30 iterations against 19).
+    let per = 1.0 / magnitude(problem.baseline.efficiency, 1.0);
     let objective = |y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| -> f64 {
         let Some(i) = eval_at(y, grad.is_some()) else { return f64::NAN };
         let st = state.borrow();
         let e = &st.history[i];
         if let Some(g) = grad {
             for k in 0..n {
-                g[k] = -e.g.efficiency.1[k] * scale[k];
+                g[k] = -e.g.efficiency.1[k] * scale[k] * per;
             }
         }
-        -e.efficiency()
+        -e.efficiency() * per
     };
     let mut opt = nlopt::Nlopt::new(nlopt::Algorithm::Slsqp, n, objective, nlopt::Target::Minimize, ());
     let lower: Vec<f64> = (0..n).map(|k| problem.lower[k] / scale[k]).collect();

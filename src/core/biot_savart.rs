@@ -606,8 +606,9 @@ fn two_mut<T>(v: &mut [T], a: usize, b: usize) -> (&mut T, &mut T) {
 /// So for a block of points the 3 x 3 matrices are summed per vertex (and the
 /// circulation terms `h c dΓ/(4π)` per circulation, an image sharing its segment's),
 /// then contracted with the vertices' tangents: about 9 operations per vertex and 3
-/// per circulation for each direction, against 22 per segment pairwise (a quarter
-/// as many vertices as segments with images, half as many circulations).
+/// per circulation for each direction, against 22 per segment pairwise (in a
+/// spanwise or chordwise set with its images, about half as many vertices as
+/// segments and half as many circulations).
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn tangent_kernel_lattice<const N: usize>(

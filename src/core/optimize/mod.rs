@@ -308,7 +308,8 @@ impl Problem {
     }
 
     /// Constraint values (≤ 0 feasible) and gradients (case units): lift and thrust
-    /// relative to their limits, `(limit − C)/|limit|`, KS, and for each `sin_cos`
+    /// relative to their limits, `(limit − C)/|limit|` (`|baseline|` for a limit of
+    /// zero), KS, and for each `sin_cos`
     /// pair `(a² + b²)/bound² − 1` (the amplitude bound). Dimensionless and of order
     /// one, as the objective: SLSQP starts its Hessian at the identity and applies one
     /// tolerance to every constraint.

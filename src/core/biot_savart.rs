@@ -693,22 +693,15 @@ fn lattice_lanes(
         let (g1, g2, c) = (g1.map(|x| zero_unless(-x)), g2.map(|x| zero_unless(-x)), c.map(zero_unless));
         let (h, f) = (zero_unless(h), zero_unless(f));
         let (r1, r2) = (r1.map(zero_unless), r2.map(zero_unless));
-        // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]×.
-        let gp = [-(g1[0] + g2[0]), -(g1[1] + g2[1]), -(g1[2] + g2[2])];
-        let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
+        let mut jac = [0.0; 9];
+        add_point_motion(&mut jac, c, g1, g2, f, r0);
+        for (sum, j) in sums.jac.iter_mut().zip(jac) {
+            sum[l] += j;
+        }
         for row in 0..3 {
-            for col in 0..3 {
-                sums.jac[3 * row + col][l] += c[row] * gp[col];
-            }
             sums.val[row][l] += f * c[row];
             kk[row][l] += h * FOUR_PI_INV * c[row];
         }
-        sums.jac[1][l] -= fr0[2];
-        sums.jac[2][l] += fr0[1];
-        sums.jac[3][l] += fr0[2];
-        sums.jac[5][l] -= fr0[0];
-        sums.jac[6][l] -= fr0[1];
-        sums.jac[7][l] += fr0[0];
         // The ends: c ⊗ q + [r]×, the y column times ysign; r = f r2 at A, −f r1 at B.
         let fr2 = [f * r2[0], f * r2[1], f * r2[2]];
         let fr1 = [-f * r1[0], -f * r1[1], -f * r1[2]];

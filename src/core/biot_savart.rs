@@ -374,8 +374,8 @@ pub fn add_induced_tangent<const N: usize>(
     let chunk = n.div_ceil(tasks).max(MIN_CHUNK);
     // The lattices' vertex forms, once for all chunks (none for few points or
     // directions, where the pairwise and factored kernels are cheaper).
-    let forms: Vec<Option<VertexForm<N>>> =
-        if N >= FACTOR_FROM && n >= BLOCK { sets.iter().map(|s| VertexForm::of(s)).collect() } else { Vec::new() };
+    let (forms, others) =
+        if N >= FACTOR_FROM && n >= BLOCK { vertex_forms(sets) } else { (Vec::new(), (0..sets.len()).collect()) };
     out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
@@ -387,14 +387,12 @@ pub fn add_induced_tangent<const N: usize>(
                 return;
             }
             let mut jacobian = vec![[0.0; 9]; u.len()];
-            let (mut jv, mut kv) = (Vec::new(), Vec::new());
-            for (k, segs) in sets.iter().enumerate() {
-                match forms.get(k).and_then(Option::as_ref) {
-                    Some(form) => {
-                        tangent_kernel_lattice(segs, form, p, core2, [u, v, w], &mut jacobian, &mut jv, &mut kv)
-                    }
-                    None => tangent_kernel(segs, p, core2, [u, v, w], &mut jacobian),
-                }
+            let mut scratch = BlockScratch::default();
+            for form in &forms {
+                tangent_kernel_lattice(form, p, core2, [u, v, w], &mut jacobian, &mut scratch);
+            }
+            for &k in &others {
+                tangent_kernel(sets[k], p, core2, [u, v, w], &mut jacobian);
             }
             apply_point_motion(p, &jacobian, [u, v, w]);
         },
@@ -422,7 +420,9 @@ fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core
 }
 
 /// [`pair`] without a branch (so that it vectorises over points): the terms, and
-/// whether they count (`den > TINY`, false for a NaN).
+/// whether they count (`den > TINY`, false for a NaN). Where they do not, `h`, `f`,
+/// `g1` and `g2` are zero (for finite inputs), so every sum of [`lattice_lanes`]
+/// gets zero from the pair.
 #[inline(always)]
 fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> (bool, Pair) {
     let r1 = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
@@ -434,22 +434,31 @@ fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, tw
     let pp = r1n * r2n;
     let ss = r1[0] * r2[0] + r1[1] * r2[1] + r1[2] * r2[2];
     let den = pp * (pp + ss) + core;
-    let inv = 1.0 / den;
-    // r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero derivative).
-    let i1 = if r1n > 0.0 { 1.0 / r1n } else { 0.0 };
-    let i2 = if r2n > 0.0 { 1.0 / r2n } else { 0.0 };
+    let ok = den > TINY;
+    // 1/D, 1/|r1| and 1/|r2| from one division (a division costs as much as a dozen
+    // products here); r/|r| is taken as zero where |r| = 0 (norm_from_squared's zero
+    // derivative), and 1/D as zero where the pair does not count.
+    let (l1, l2, dd) =
+        (if r1n > 0.0 { r1n } else { 1.0 }, if r2n > 0.0 { r2n } else { 1.0 }, if ok { den } else { 1.0 });
+    let l12 = l1 * l2;
+    let rec = 1.0 / (l12 * dd);
+    let inv = if ok { l12 * rec } else { 0.0 };
+    let i1 = if r1n > 0.0 { l2 * dd * rec } else { 0.0 };
+    let i2 = if r2n > 0.0 { l1 * dd * rec } else { 0.0 };
     let h = (r1n + r2n) * inv;
     let q = 2.0 * pp + ss;
     let (a1, a2) = (i1 * q * r2n, i2 * q * r1n);
-    let g1 = std::array::from_fn(|k| g * (r1[k] * i1 - h * (r1[k] * a1 + r2[k] * pp + two_core * r0[k])) * inv);
-    let g2 = std::array::from_fn(|k| g * (r2[k] * i2 - h * (r2[k] * a2 + r1[k] * pp - two_core * r0[k])) * inv);
+    let gi = g * inv;
+    let g1 = std::array::from_fn(|k| gi * (-h).mul_add(r1[k] * a1 + r2[k] * pp + two_core * r0[k], r1[k] * i1));
+    let g2 = std::array::from_fn(|k| gi * (-h).mul_add(r2[k] * a2 + r1[k] * pp - two_core * r0[k], r2[k] * i2));
     let c = [r1[1] * r2[2] - r1[2] * r2[1], r1[2] * r2[0] - r1[0] * r2[2], r1[0] * r2[1] - r1[1] * r2[0]];
-    (den > TINY, Pair { r1, r2, h, f: g * h, g1, g2, c })
+    (ok, Pair { r1, r2, h, f: g * h, g1, g2, c })
 }
 
-/// From this many directions on, the point's motion is factored out of the pairs
-/// (measured: below it the summed matrices cost more than they save).
-const FACTOR_FROM: usize = 8;
+/// From this many directions on, the point's motion is factored out of the pairs and
+/// lattice sets take the vertex form (measured on whole gradients: at 2 directions
+/// the vertex form 1.5x faster than the pairwise kernel, at 1 no different).
+const FACTOR_FROM: usize = 2;
 
 /// The serial tangent kernel from [`FACTOR_FROM`] directions on: outer loop over
 /// segments (each segment's tangents are read once per block of points), inner over
@@ -536,55 +545,119 @@ fn add_point_motion(jac: &mut [f64; 9], c: [f64; 3], g1: [f64; 3], g2: [f64; 3],
 /// in cache (about 0.3 MB for the paper case's wake).
 const BLOCK: usize = 8;
 
-/// A lattice set's segments in vertex form for [`tangent_kernel_lattice`]: the
-/// vertices it uses renumbered from 0 with their tangents, each segment's local ends,
-/// and its circulation slot (an image shares its segment's).
+/// Lattice sets in vertex form for [`tangent_kernel_lattice`]: the vertices they use,
+/// renumbered from 0 with their tangents, each segment's local ends, and its
+/// circulation slot (an image shares its segment's). Sets whose vertex numbers agree
+/// (the same number, the same tangents: a lattice's spanwise and chordwise sets, the
+/// wake's attached row) share one vertex table, so each vertex is contracted once.
 struct VertexForm<const N: usize> {
-    ends: Vec<[usize; 2]>,
-    slot: Vec<usize>,
+    /// The sets' indices among the kernel's sets.
+    sets: Vec<usize>,
+    /// Their segments, contiguous for the block loop.
+    segments: Vec<FormSegment>,
+    /// Each vertex number's local index (`usize::MAX` where unused).
+    local: Vec<usize>,
     /// Tangents of each vertex's x, y, z (the vertex itself, not its image).
     dv: Vec<[[f64; N]; 3]>,
     /// Tangent of each slot's circulation.
     dg: Vec<[f64; N]>,
 }
 
+/// A segment in a [`VertexForm`]: `[A, B, [Γ/(4π), ±1 (−1 for an image), 0]]`, its
+/// local ends and its circulation slot.
+struct FormSegment {
+    geometry: [[f64; 3]; 3],
+    ends: [usize; 2],
+    slot: usize,
+}
+
+/// Segment `s`'s end vertices: their numbers and the tangents of their x, y, z as
+/// the segment's ends (an image's end moves as the vertex's image: its y tangent is
+/// the vertex's negated).
+fn segment_ends<const N: usize>(segs: &Segments<Tangent<N>>, s: usize) -> [(usize, [&[f64; N]; 3]); 2] {
+    let [ia, ib] = segs.ends[s];
+    [
+        (ia as usize, [&segs.ax[s].d, &segs.ay[s].d, &segs.az[s].d]),
+        (ib as usize, [&segs.bx[s].d, &segs.by[s].d, &segs.bz[s].d]),
+    ]
+}
+
+/// Whether a vertex with tangents `dv` moves as an end with tangents `end` does
+/// (`image`: the end is the vertex's image).
+fn moves_as<const N: usize>(dv: &[[f64; N]; 3], [x, y, z]: [&[f64; N]; 3], image: bool) -> bool {
+    let y_agrees = if image { dv[1].iter().zip(y).all(|(a, b)| *a == -b) } else { dv[1] == *y };
+    dv[0] == *x && y_agrees && dv[2] == *z
+}
+
+/// Whether a set can take the vertex form: lattice edges only, an image never first,
+/// no segment with both ends at one vertex.
+fn lattice_set<const N: usize>(segs: &Segments<Tangent<N>>) -> bool {
+    !segs.loose && !segs.is_empty() && !segs.image[0] && segs.ends.iter().all(|[a, b]| a != b)
+}
+
 impl<const N: usize> VertexForm<N> {
-    /// `None` for a set with segments of no recorded vertex (or an image first).
-    fn of(segs: &Segments<Tangent<N>>) -> Option<Self> {
-        if segs.loose || segs.is_empty() {
-            return None;
+    fn new() -> Self {
+        Self { sets: Vec::new(), segments: Vec::new(), local: Vec::new(), dv: Vec::new(), dg: Vec::new() }
+    }
+    /// Whether every vertex of `segs` already in the table moves as it does there
+    /// (then sharing the table is exact: the contraction is linear in the tangents).
+    fn accepts(&self, segs: &Segments<Tangent<N>>) -> bool {
+        (0..segs.len()).all(|s| {
+            segment_ends(segs, s).into_iter().all(|(id, end)| match self.local.get(id) {
+                Some(&l) if l != usize::MAX => moves_as(&self.dv[l], end, segs.image[s]),
+                _ => true,
+            })
+        })
+    }
+    /// Add set number `set` (a [`lattice_set`] that the form [`accepts`](Self::accepts)).
+    fn add(&mut self, set: usize, segs: &Segments<Tangent<N>>) {
+        if self.local.len() < segs.vertices as usize {
+            self.local.resize(segs.vertices as usize, usize::MAX);
         }
-        let mut local = vec![usize::MAX; segs.vertices as usize];
-        let mut form = Self {
-            ends: Vec::with_capacity(segs.len()),
-            slot: Vec::with_capacity(segs.len()),
-            dv: Vec::new(),
-            dg: Vec::new(),
-        };
+        self.segments.reserve(segs.len());
         for s in 0..segs.len() {
             let image = segs.image[s];
             if !image {
-                form.dg.push(segs.gamma[s].d);
+                self.dg.push(segs.gamma[s].d);
             }
-            form.slot.push(form.dg.len().checked_sub(1)?);
-            let ends = [(segs.ends[s][0], segs.a(s)), (segs.ends[s][1], segs.b(s))].map(|(id, p)| {
-                let id = id as usize;
-                // An image's end moves as the vertex's image: y's tangent negated.
-                let y = if image { p.y.d.map(|x| -x) } else { p.y.d };
-                if local[id] == usize::MAX {
-                    local[id] = form.dv.len();
-                    form.dv.push([p.x.d, y, p.z.d]);
+            let ends = segment_ends(segs, s).map(|(id, end @ [x, y, z])| {
+                if self.local[id] == usize::MAX {
+                    self.local[id] = self.dv.len();
+                    self.dv.push([*x, if image { y.map(|t| -t) } else { *y }, *z]);
                 }
-                debug_assert!(form.dv[local[id]] == [p.x.d, y, p.z.d], "vertex {id} moves two ways");
-                local[id]
+                debug_assert!(moves_as(&self.dv[self.local[id]], end, image), "vertex {id} moves two ways");
+                self.local[id]
             });
-            if ends[0] == ends[1] {
-                return None;
-            }
-            form.ends.push(ends);
+            let geometry = [
+                [segs.ax[s].v, segs.ay[s].v, segs.az[s].v],
+                [segs.bx[s].v, segs.by[s].v, segs.bz[s].v],
+                [segs.gamma[s].v * FOUR_PI_INV, if image { -1.0 } else { 1.0 }, 0.0],
+            ];
+            self.segments.push(FormSegment { geometry, ends, slot: self.dg.len() - 1 });
         }
-        Some(form)
+        self.sets.push(set);
     }
+}
+
+/// The vertex forms of `sets` (each lattice set joins the first form whose vertices
+/// it agrees with), and the indices of the sets that take the segment kernel.
+fn vertex_forms<const N: usize>(sets: &[&Segments<Tangent<N>>]) -> (Vec<VertexForm<N>>, Vec<usize>) {
+    let (mut forms, mut others) = (Vec::<VertexForm<N>>::new(), Vec::new());
+    for (k, segs) in sets.iter().enumerate() {
+        if !lattice_set(segs) {
+            others.push(k);
+            continue;
+        }
+        match forms.iter_mut().find(|f| f.accepts(segs)) {
+            Some(form) => form.add(k, segs),
+            None => {
+                let mut form = VertexForm::new();
+                form.add(k, segs);
+                forms.push(form);
+            }
+        }
+    }
+    (forms, others)
 }
 
 /// Mutable references to two different elements (`a != b`).
@@ -599,30 +672,43 @@ fn two_mut<T>(v: &mut [T], a: usize, b: usize) -> (&mut T, &mut T) {
     }
 }
 
-/// The tangent kernel for a lattice set (from [`FACTOR_FROM`] directions on): the
-/// segment-motion terms of [`add_induced_tangent`] are linear in the motion of the
-/// segment's two vertices, `(c ⊗ (−g∇_r1 h) + [f r2]×) dA + (c ⊗ (−g∇_r2 h) − [f r1]×) dB`,
-/// and a wake or wing vertex is the end of up to four segments and of their images.
-/// So for a block of points the 3 x 3 matrices are summed per vertex (and the
-/// circulation terms `h c dΓ/(4π)` per circulation, an image sharing its segment's),
-/// then contracted with the vertices' tangents: about 9 operations per vertex and 3
-/// per circulation for each direction, against 22 per segment pairwise (in a
-/// spanwise or chordwise set with its images, about half as many vertices as
-/// segments and half as many circulations).
-#[allow(clippy::too_many_arguments)]
+/// Per-chunk storage of [`tangent_kernel_lattice`]: a block's vertex and circulation
+/// sums and its contracted rows.
+#[derive(Default)]
+struct BlockScratch {
+    jv: Vec<[[f64; BLOCK]; 9]>,
+    kv: Vec<[[f64; BLOCK]; 3]>,
+    c: Vec<f64>,
+}
+
+/// The tangent kernel for lattice sets in one vertex form (from [`FACTOR_FROM`]
+/// directions on): the segment-motion terms of [`add_induced_tangent`] are linear in
+/// the motion of the segment's two vertices,
+/// `(c ⊗ (−g∇_r1 h) + [f r2]×) dA + (c ⊗ (−g∇_r2 h) − [f r1]×) dB`, and a wake or wing
+/// vertex is the end of up to four segments in each of its lattice's spanwise and
+/// chordwise sets, and of their images. So for a block of points the 3 x 3 matrices
+/// are summed per vertex (and the circulation terms `h c dΓ/(4π)` per circulation, an
+/// image sharing its segment's), then contracted with the vertices' tangents. The
+/// contraction is one matrix product per block, `(3 rows x 8 points) x (3 vertices +
+/// circulations)` times `(3 vertices + circulations) x N` (faer's), about 10 operations
+/// per vertex and direction against 44 for the vertex's segments pairwise.
 #[inline(never)]
 fn tangent_kernel_lattice<const N: usize>(
-    segs: &Segments<Tangent<N>>,
     form: &VertexForm<N>,
     [px, py, pz]: [&[Tangent<N>]; 3],
     core2: f64,
     [u, v, w]: [&mut [Tangent<N>]; 3],
     jacobian: &mut [[f64; 9]],
-    jv: &mut Vec<[[f64; BLOCK]; 9]>,
-    kv: &mut Vec<[[f64; BLOCK]; 3]>,
+    scratch: &mut BlockScratch,
 ) {
+    use faer::linalg::matmul::matmul;
+    use faer::{Accum, MatMut, MatRef, Par};
     let n = px.len();
     let (py, pz, u, v, w, jacobian) = (&py[..n], &pz[..n], &mut u[..n], &mut v[..n], &mut w[..n], &mut jacobian[..n]);
+    let (nv, ns) = (3 * form.dv.len(), form.dg.len());
+    let dv = MatRef::from_row_major_slice(form.dv.as_flattened().as_flattened(), nv, N);
+    let dg = MatRef::from_row_major_slice(form.dg.as_flattened(), ns, N);
+    let BlockScratch { jv, kv, c } = scratch;
     for i0 in (0..n).step_by(BLOCK) {
         let b = BLOCK.min(n - i0);
         // The block's points across the lanes (a short last block repeats its last
@@ -638,15 +724,21 @@ fn tangent_kernel_lattice<const N: usize>(
         kv.clear();
         kv.resize(form.dg.len(), [[0.0; BLOCK]; 3]);
         let mut sums = BlockSums { jac: [[0.0; BLOCK]; 9], val: [[0.0; BLOCK]; 3] };
-        for s in 0..segs.len() {
-            let a = [segs.ax[s].v, segs.ay[s].v, segs.az[s].v];
-            let bb = [segs.bx[s].v, segs.by[s].v, segs.bz[s].v];
-            let [ea, eb] = form.ends[s];
-            let ysign = if segs.image[s] { -1.0 } else { 1.0 };
-            let (ka, kb) = two_mut(jv, ea, eb);
-            let segment = [a, bb, [segs.gamma[s].v * FOUR_PI_INV, core2, ysign]];
-            lattice_lanes(&p, segment, ka, kb, &mut kv[form.slot[s]], &mut sums);
+        for seg in &form.segments {
+            let [a, b, [g, ysign, _]] = seg.geometry;
+            let (ka, kb) = two_mut(jv, seg.ends[0], seg.ends[1]);
+            lattice_lanes(&p, [a, b, [g, core2, ysign]], ka, kb, &mut kv[seg.slot], &mut sums);
         }
+        // Row `row · 8 + lane` of the product is point `lane`'s velocity component
+        // `row`; `jv` and `kv` hold the columns (vertex coordinate or circulation) of
+        // 24 entries each.
+        c.clear();
+        c.resize(3 * BLOCK * N, 0.0);
+        let mut cm = MatMut::from_row_major_slice_mut(c, 3 * BLOCK, N);
+        let jm = MatRef::from_column_major_slice(jv.as_flattened().as_flattened(), 3 * BLOCK, nv);
+        let km = MatRef::from_column_major_slice(kv.as_flattened().as_flattened(), 3 * BLOCK, ns);
+        matmul(cm.as_mut(), Accum::Replace, jm, dv, 1.0, Par::Seq);
+        matmul(cm.as_mut(), Accum::Add, km, dg, 1.0, Par::Seq);
         for ii in 0..b {
             let i = i0 + ii;
             for k in 0..9 {
@@ -656,7 +748,10 @@ fn tangent_kernel_lattice<const N: usize>(
             v[i].v += sums.val[1][ii];
             w[i].v += sums.val[2][ii];
             for (row, out) in [&mut u[i].d, &mut v[i].d, &mut w[i].d].into_iter().enumerate() {
-                contract_lane(out, jv, &form.dv, kv, &form.dg, row, ii);
+                let r = (row * BLOCK + ii) * N;
+                for (o, x) in out.iter_mut().zip(&c[r..r + N]) {
+                    *o += x;
+                }
             }
         }
     }
@@ -686,63 +781,47 @@ fn lattice_lanes(
     let r0 = [bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]];
     let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
     for l in 0..BLOCK {
-        let (ok, Pair { r1, r2, h, f, g1, g2, c }) =
+        // A pair that does not count has h = f = g1 = g2 = 0 (pair_terms): it adds zero.
+        let (_, Pair { r1, r2, h, f, g1, g2, c }) =
             pair_terms([p[0][l], p[1][l], p[2][l]], a, bb, r0, core, two_core, g);
-        // Zeroed where `pair` gives `None`: −g ∇_r1 h, −g ∇_r2 h, c, h, f.
-        let zero_unless = |x: f64| if ok { x } else { 0.0 };
-        let (g1, g2, c) = (g1.map(|x| zero_unless(-x)), g2.map(|x| zero_unless(-x)), c.map(zero_unless));
-        let (h, f) = (zero_unless(h), zero_unless(f));
-        let (r1, r2) = (r1.map(zero_unless), r2.map(zero_unless));
-        let mut jac = [0.0; 9];
-        add_point_motion(&mut jac, c, g1, g2, f, r0);
-        for (sum, j) in sums.jac.iter_mut().zip(jac) {
-            sum[l] += j;
-        }
+        // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]× (add_point_motion's).
+        let gp = [g1[0] + g2[0], g1[1] + g2[1], g1[2] + g2[2]];
+        let fr0 = [f * r0[0], f * r0[1], f * r0[2]];
+        let jac = &mut sums.jac;
         for row in 0..3 {
-            sums.val[row][l] += f * c[row];
-            kk[row][l] += h * FOUR_PI_INV * c[row];
-        }
-        // The ends: c ⊗ q + [r]×, the y column times ysign; r = f r2 at A, −f r1 at B.
-        let fr2 = [f * r2[0], f * r2[1], f * r2[2]];
-        let fr1 = [-f * r1[0], -f * r1[1], -f * r1[2]];
-        for (m, q, r) in [(&mut *ka, g1, fr2), (&mut *kb, g2, fr1)] {
-            let x = [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]];
-            for row in 0..3 {
-                m[3 * row][l] += c[row] * q[0] + x[row][0];
-                m[3 * row + 1][l] += ysign * (c[row] * q[1] + x[row][1]);
-                m[3 * row + 2][l] += c[row] * q[2] + x[row][2];
+            for col in 0..3 {
+                jac[3 * row + col][l] = c[row].mul_add(gp[col], jac[3 * row + col][l]);
             }
         }
-    }
-}
-
-/// Lane `ii`'s row `row` of the block's vertex and circulation sums, contracted with
-/// the tangents, added to `out` (its own function: `out` cannot alias the tables, so
-/// the loop over the directions is vectorised).
-#[inline(never)]
-fn contract_lane<const N: usize>(
-    out: &mut [f64; N],
-    jv: &[[[f64; BLOCK]; 9]],
-    dv: &[[[f64; N]; 3]],
-    kv: &[[[f64; BLOCK]; 3]],
-    dg: &[[f64; N]],
-    row: usize,
-    ii: usize,
-) {
-    let mut acc = *out;
-    for (j, dv) in jv.iter().zip(dv) {
-        let (jx, jy, jz) = (j[3 * row][ii], j[3 * row + 1][ii], j[3 * row + 2][ii]);
-        for d in 0..N {
-            acc[d] = jx.mul_add(dv[0][d], jy.mul_add(dv[1][d], jz.mul_add(dv[2][d], acc[d])));
+        jac[1][l] -= fr0[2];
+        jac[2][l] += fr0[1];
+        jac[3][l] += fr0[2];
+        jac[5][l] -= fr0[0];
+        jac[6][l] -= fr0[1];
+        jac[7][l] += fr0[0];
+        let hk = h * FOUR_PI_INV;
+        for row in 0..3 {
+            sums.val[row][l] = f.mul_add(c[row], sums.val[row][l]);
+            kk[row][l] = hk.mul_add(c[row], kk[row][l]);
+        }
+        // The ends: c ⊗ q + [r]× with q = −g∇_r1 h, r = f r2 at A and q = −g∇_r2 h,
+        // r = −f r1 at B; the y column times ysign. Stored column by column (entry
+        // `3 col + row`): a column is the product's.
+        let at_a = ([-g1[0], -ysign * g1[1], -g1[2]], [f * r2[0], f * r2[1], f * r2[2]]);
+        let at_b = ([-g2[0], -ysign * g2[1], -g2[2]], [-f * r1[0], -f * r1[1], -f * r1[2]]);
+        for (m, (q, r)) in [(&mut *ka, at_a), (&mut *kb, at_b)] {
+            let ry = [ysign * r[0], ysign * r[2]];
+            m[0][l] = c[0].mul_add(q[0], m[0][l]);
+            m[1][l] = c[1].mul_add(q[0], m[1][l] + r[2]);
+            m[2][l] = c[2].mul_add(q[0], m[2][l] - r[1]);
+            m[3][l] = c[0].mul_add(q[1], m[3][l] - ry[1]);
+            m[4][l] = c[1].mul_add(q[1], m[4][l]);
+            m[5][l] = c[2].mul_add(q[1], m[5][l] + ry[0]);
+            m[6][l] = c[0].mul_add(q[2], m[6][l] + r[1]);
+            m[7][l] = c[1].mul_add(q[2], m[7][l] - r[0]);
+            m[8][l] = c[2].mul_add(q[2], m[8][l]);
         }
     }
-    for (k, dg) in kv.iter().zip(dg) {
-        let kr = k[row][ii];
-        for d in 0..N {
-            acc[d] = kr.mul_add(dg[d], acc[d]);
-        }
-    }
-    *out = acc;
 }
 
 /// The serial tangent kernel for few directions (below [`FACTOR_FROM`]): outer loop
@@ -925,11 +1004,11 @@ mod tests {
     /// circulation all moving, with and without a core, including a point on a
     /// segment's end (zero velocity, the `r/|r|` convention) and one inside the core.
     /// 1e-10 relative: both are exact up to roundoff in different operation orders.
-    /// Three directions run the pairwise kernel, nine the factored one.
+    /// One direction runs the pairwise kernel, nine the factored one.
     #[test]
     fn tangent_kernel_matches_dual_numbers() {
-        const { assert!(3 < FACTOR_FROM && 9 >= FACTOR_FROM) };
-        tangent_kernel_matches_dual_numbers_along::<3>();
+        const { assert!(1 < FACTOR_FROM && 9 >= FACTOR_FROM) };
+        tangent_kernel_matches_dual_numbers_along::<1>();
         tangent_kernel_matches_dual_numbers_along::<9>();
     }
 
@@ -1040,10 +1119,17 @@ mod tests {
             l
         };
         let (lspan, lchord, lfront) = (loose(&span), loose(&chord), loose(&front));
-        for set in [&span, &chord, &front] {
-            assert!(VertexForm::of(set).is_some(), "a lattice set takes the vertex form");
-        }
-        assert!(VertexForm::of(&lspan).is_none(), "plain pushes keep the segment kernel");
+        // A second lattice numbered from 0 as well, moving otherwise: its own table.
+        let other: Vec<Vec3<Tangent<N>>> =
+            corners.iter().map(|c| Vec3::new(c.x, c.y, t(c.z.v + 0.3 * c.x.v + 0.4, 7.0))).collect();
+        let mut ospan = Segments::new();
+        push_lattice_segments(&other, &gamma, rows, cols, true, Some(&mut ospan), None);
+        let lospan = loose(&ospan);
+        let (forms, others) = vertex_forms(&[&front, &ospan, &span, &chord, &lspan]);
+        let members: Vec<Vec<usize>> = forms.iter().map(|f| f.sets.clone()).collect();
+        assert_eq!(members, [vec![0, 2, 3], vec![1]], "one lattice's sets share a table, the other's apart");
+        assert_eq!(forms[0].dv.len(), rows * cols, "each vertex of the shared table once");
+        assert_eq!(others, [4], "plain pushes keep the segment kernel");
         let mut pts = Points::default();
         for k in 0..11 {
             let x = k as f64;
@@ -1055,8 +1141,8 @@ mod tests {
             let (mut a, mut b) = (Velocities::default(), Velocities::default());
             a.zeroed(pts.len());
             b.zeroed(pts.len());
-            add_induced_tangent(&[&front, &span, &chord], &pts, core2, &mut a);
-            add_induced_tangent(&[&lfront, &lspan, &lchord], &pts, core2, &mut b);
+            add_induced_tangent(&[&front, &ospan, &span, &chord], &pts, core2, &mut a);
+            add_induced_tangent(&[&lfront, &lospan, &lspan, &lchord], &pts, core2, &mut b);
             for i in 0..pts.len() {
                 for (x, y) in [(&a.u[i], &b.u[i]), (&a.v[i], &b.v[i]), (&a.w[i], &b.w[i])] {
                     let scale = y.d.iter().fold(y.v.abs(), |m, d| m.max(d.abs())).max(1e-3);

@@ -375,24 +375,22 @@ pub fn add_induced_tangent<const N: usize>(
     // The lattices' vertex forms, once for all chunks (none for few points or
     // directions, where the pairwise and factored kernels are cheaper).
     let (forms, others) =
-        if N >= FACTOR_FROM && n >= BLOCK { vertex_forms(sets) } else { (Vec::new(), (0..sets.len()).collect()) };
+        if N >= LATTICE_FROM && n >= BLOCK { vertex_forms(sets) } else { (Vec::new(), (0..sets.len()).collect()) };
     out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
             let p = [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]];
-            if N < FACTOR_FROM {
-                for segs in sets {
-                    tangent_kernel_pairwise(segs, p, core2, [u, v, w]);
-                }
-                return;
-            }
             let mut jacobian = vec![[0.0; 9]; u.len()];
             let mut scratch = BlockScratch::default();
             for form in &forms {
                 tangent_kernel_lattice(form, p, core2, [u, v, w], &mut jacobian, &mut scratch);
             }
             for &k in &others {
-                tangent_kernel(sets[k], p, core2, [u, v, w], &mut jacobian);
+                if N < FACTOR_FROM {
+                    tangent_kernel_pairwise(sets[k], p, core2, [u, v, w]);
+                } else {
+                    tangent_kernel(sets[k], p, core2, [u, v, w], &mut jacobian);
+                }
             }
             apply_point_motion(p, &jacobian, [u, v, w]);
         },
@@ -455,10 +453,15 @@ fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, tw
     (ok, Pair { r1, r2, h, f: g * h, g1, g2, c })
 }
 
-/// From this many directions on, the point's motion is factored out of the pairs and
-/// lattice sets take the vertex form (measured on whole gradients: at 2 directions
-/// the vertex form 1.5x faster than the pairwise kernel, at 1 no different).
-const FACTOR_FROM: usize = 2;
+/// From this many directions on, the point's motion is factored out of the pairs of a
+/// set without vertices (measured: below it the summed matrices cost more than they
+/// save).
+const FACTOR_FROM: usize = 8;
+
+/// From this many directions on, lattice sets take the vertex form (measured on whole
+/// gradients: at 2 directions 1.5x faster than the pairwise kernel, at 1 no
+/// different).
+const LATTICE_FROM: usize = 2;
 
 /// The serial tangent kernel from [`FACTOR_FROM`] directions on: outer loop over
 /// segments (each segment's tangents are read once per block of points), inner over
@@ -681,7 +684,7 @@ struct BlockScratch {
     c: Vec<f64>,
 }
 
-/// The tangent kernel for lattice sets in one vertex form (from [`FACTOR_FROM`]
+/// The tangent kernel for lattice sets in one vertex form (from [`LATTICE_FROM`]
 /// directions on): the segment-motion terms of [`add_induced_tangent`] are linear in
 /// the motion of the segment's two vertices,
 /// `(c ⊗ (−g∇_r1 h) + [f r2]×) dA + (c ⊗ (−g∇_r2 h) − [f r1]×) dB`, and a wake or wing
@@ -1004,11 +1007,11 @@ mod tests {
     /// circulation all moving, with and without a core, including a point on a
     /// segment's end (zero velocity, the `r/|r|` convention) and one inside the core.
     /// 1e-10 relative: both are exact up to roundoff in different operation orders.
-    /// One direction runs the pairwise kernel, nine the factored one.
+    /// Three directions run the pairwise kernel, nine the factored one.
     #[test]
     fn tangent_kernel_matches_dual_numbers() {
-        const { assert!(1 < FACTOR_FROM && 9 >= FACTOR_FROM) };
-        tangent_kernel_matches_dual_numbers_along::<1>();
+        const { assert!(3 < FACTOR_FROM && 9 >= FACTOR_FROM) };
+        tangent_kernel_matches_dual_numbers_along::<3>();
         tangent_kernel_matches_dual_numbers_along::<9>();
     }
 
@@ -1090,10 +1093,16 @@ mod tests {
     /// segments pushed one by one: a mirrored lattice, split as the wake's attached
     /// row is, against 13 points (a short last block) that include a lattice vertex and
     /// an image vertex. 1e-12 relative: the same terms summed in another order.
+    /// At 3 directions against the pairwise kernel, at 9 against the factored one.
     #[test]
     fn lattice_kernel_equals_segment_kernel() {
+        const { assert!(3 >= LATTICE_FROM && 3 < FACTOR_FROM && 9 >= FACTOR_FROM) };
+        lattice_kernel_equals_segment_kernel_along::<3>();
+        lattice_kernel_equals_segment_kernel_along::<9>();
+    }
+
+    fn lattice_kernel_equals_segment_kernel_along<const N: usize>() {
         use crate::core::lattice::push_lattice_segments;
-        const N: usize = 9;
         let (rows, cols) = (4, 5);
         let t = |v: f64, salt: f64| {
             let mut x = Tangent::<N>::constant(v);

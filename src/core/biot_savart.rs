@@ -371,7 +371,9 @@ pub fn add_induced_tangent<const N: usize>(
     debug_assert_eq!(out.u.len(), n);
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>() * (1 + N / 4);
     let tasks = if pairs < SERIAL_PAIRS { 1 } else { 4 * rayon::current_num_threads() };
-    let chunk = n.div_ceil(tasks).max(MIN_CHUNK);
+    // Whole blocks of the lattice kernel per chunk: no part-filled blocks but the last,
+    // and a point's lane in its block does not depend on the number of threads.
+    let chunk = (n.div_ceil(tasks).div_ceil(BLOCK) * BLOCK).max(MIN_CHUNK);
     // The lattices' vertex forms, once for all chunks (none for few points or
     // directions, where the pairwise and factored kernels are cheaper).
     let (forms, others) =
@@ -380,16 +382,22 @@ pub fn add_induced_tangent<const N: usize>(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
             let p = [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]];
+            if forms.is_empty() && N < FACTOR_FROM {
+                for segs in sets {
+                    tangent_kernel_pairwise(segs, p, core2, [u, v, w]);
+                }
+                return;
+            }
             let mut jacobian = vec![[0.0; 9]; u.len()];
             let mut scratch = BlockScratch::default();
             for form in &forms {
                 tangent_kernel_lattice(form, p, core2, [u, v, w], &mut jacobian, &mut scratch);
             }
-            for &k in &others {
+            for &set in &others {
                 if N < FACTOR_FROM {
-                    tangent_kernel_pairwise(sets[k], p, core2, [u, v, w]);
+                    tangent_kernel_pairwise(sets[set], p, core2, [u, v, w]);
                 } else {
-                    tangent_kernel(sets[k], p, core2, [u, v, w], &mut jacobian);
+                    tangent_kernel(sets[set], p, core2, [u, v, w], &mut jacobian);
                 }
             }
             apply_point_motion(p, &jacobian, [u, v, w]);
@@ -419,8 +427,12 @@ fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core
 
 /// [`pair`] without a branch (so that it vectorises over points): the terms, and
 /// whether they count (`den > TINY`, false for a NaN). Where they do not, `h`, `f`,
-/// `g1` and `g2` are zero (for finite inputs), so every sum of [`lattice_lanes`]
-/// gets zero from the pair.
+/// `g1` and `g2` are zero for finite inputs, so every sum of [`lattice_lanes`] gets
+/// zero from the pair; a NaN input gives NaN terms, which the lattice kernel passes
+/// on as the value kernel does (`pair` skips the pair; either way the march's finite
+/// checks stop the run). The one division needs `|r1| |r2| D` above the smallest
+/// normal number, 2.2e-308 m⁶: short of it (a point within about 1e-100 of a segment's
+/// length of its end, with no core) the pair's terms are infinite or NaN.
 #[inline(always)]
 fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> (bool, Pair) {
     let r1 = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
@@ -463,7 +475,8 @@ const FACTOR_FROM: usize = 8;
 /// different).
 const LATTICE_FROM: usize = 2;
 
-/// The serial tangent kernel from [`FACTOR_FROM`] directions on: outer loop over
+/// The serial tangent kernel for a set without vertices (or fewer than [`BLOCK`]
+/// points) from [`FACTOR_FROM`] directions on: outer loop over
 /// segments (each segment's tangents are read once per block of points), inner over
 /// points, innermost (vectorised, fused multiply-adds) over the directions. Adds each pair's value and segment-motion terms to `u, v, w`, and
 /// its point-motion matrix (row-major) to `jacobian`.
@@ -586,10 +599,13 @@ fn segment_ends<const N: usize>(segs: &Segments<Tangent<N>>, s: usize) -> [(usiz
 }
 
 /// Whether a vertex with tangents `dv` moves as an end with tangents `end` does
-/// (`image`: the end is the vertex's image).
+/// (`image`: the end is the vertex's image), bit for bit (so a NaN tangent agrees
+/// with itself, and negation is exact).
 fn moves_as<const N: usize>(dv: &[[f64; N]; 3], [x, y, z]: [&[f64; N]; 3], image: bool) -> bool {
-    let y_agrees = if image { dv[1].iter().zip(y).all(|(a, b)| *a == -b) } else { dv[1] == *y };
-    dv[0] == *x && y_agrees && dv[2] == *z
+    let same = |a: &[f64; N], b: &[f64; N], negate: bool| {
+        a.iter().zip(b).all(|(a, b)| a.to_bits() == if negate { (-b).to_bits() } else { b.to_bits() })
+    };
+    same(&dv[0], x, false) && same(&dv[1], y, image) && same(&dv[2], z, false)
 }
 
 /// Whether a set can take the vertex form: lattice edges only, an image never first,
@@ -689,12 +705,15 @@ struct BlockScratch {
 /// the motion of the segment's two vertices,
 /// `(c ⊗ (−g∇_r1 h) + [f r2]×) dA + (c ⊗ (−g∇_r2 h) − [f r1]×) dB`, and a wake or wing
 /// vertex is the end of up to four segments in each of its lattice's spanwise and
-/// chordwise sets, and of their images. So for a block of points the 3 x 3 matrices
-/// are summed per vertex (and the circulation terms `h c dΓ/(4π)` per circulation, an
-/// image sharing its segment's), then contracted with the vertices' tangents. The
-/// contraction is one matrix product per block, `(3 rows x 8 points) x (3 vertices +
-/// circulations)` times `(3 vertices + circulations) x N` (faer's), about 10 operations
-/// per vertex and direction against 44 for the vertex's segments pairwise.
+/// chordwise sets, and of their mirror images. So for a block of points the 3 x 3
+/// matrices are summed per vertex (and the circulation terms `h c dΓ/(4π)` per
+/// circulation, an image sharing its segment's), then contracted with the vertices'
+/// tangents: the product of the concatenated sums, `(3 components x 8 points) x (3 per
+/// vertex + 1 per circulation)`, with the tangents, `(3 per vertex + 1 per
+/// circulation) x N` (two faer matrix products). Per point and direction that is 9
+/// operations per vertex and 3 per circulation (about two circulations a vertex, so
+/// about 15), against 22 for each of the up to 16 segment ends, images included, that
+/// meet at the vertex.
 #[inline(never)]
 fn tangent_kernel_lattice<const N: usize>(
     form: &VertexForm<N>,
@@ -712,11 +731,14 @@ fn tangent_kernel_lattice<const N: usize>(
     let dv = MatRef::from_row_major_slice(form.dv.as_flattened().as_flattened(), nv, N);
     let dg = MatRef::from_row_major_slice(form.dg.as_flattened(), ns, N);
     let BlockScratch { jv, kv, c } = scratch;
+    // The product's rows, overwritten by each block's product.
+    c.clear();
+    c.resize(3 * BLOCK * N, 0.0);
     for i0 in (0..n).step_by(BLOCK) {
-        let b = BLOCK.min(n - i0);
+        let lanes = BLOCK.min(n - i0);
         // The block's points across the lanes (a short last block repeats its last
         // point; those lanes are never read back).
-        let lane = |l: usize| i0 + l.min(b - 1);
+        let lane = |l: usize| i0 + l.min(lanes - 1);
         let p: [[f64; BLOCK]; 3] = [
             std::array::from_fn(|l| px[lane(l)].v),
             std::array::from_fn(|l| py[lane(l)].v),
@@ -735,14 +757,12 @@ fn tangent_kernel_lattice<const N: usize>(
         // Row `row · 8 + lane` of the product is point `lane`'s velocity component
         // `row`; `jv` and `kv` hold the columns (vertex coordinate or circulation) of
         // 24 entries each.
-        c.clear();
-        c.resize(3 * BLOCK * N, 0.0);
         let mut cm = MatMut::from_row_major_slice_mut(c, 3 * BLOCK, N);
         let jm = MatRef::from_column_major_slice(jv.as_flattened().as_flattened(), 3 * BLOCK, nv);
         let km = MatRef::from_column_major_slice(kv.as_flattened().as_flattened(), 3 * BLOCK, ns);
         matmul(cm.as_mut(), Accum::Replace, jm, dv, 1.0, Par::Seq);
         matmul(cm.as_mut(), Accum::Add, km, dg, 1.0, Par::Seq);
-        for ii in 0..b {
+        for ii in 0..lanes {
             let i = i0 + ii;
             for k in 0..9 {
                 jacobian[i][k] += sums.jac[k][ii];
@@ -768,7 +788,8 @@ struct BlockSums {
 
 /// One segment against a block of points, straight-line code over the lanes
 /// (vectorised; its own function so that the sums it adds to cannot alias): the
-/// terms of `pair`, zeroed where it gives `None`, added to the point-motion matrices
+/// terms of `pair_terms` (zero where `pair` gives `None`, for finite inputs), added to
+/// the point-motion matrices
 /// and velocities, the two ends' matrices `ka`, `kb` and the circulation's `kk`.
 /// `segment` is `[A, B, [Γ/(4π), δ², ±1 (−1 for an image)]]`.
 #[inline(never)]
@@ -1002,6 +1023,62 @@ mod tests {
         assert_eq!(par.w, ser.w);
     }
 
+    /// A value with made-up, smooth tangents (`salt` tells the coordinates apart).
+    fn test_tangent<const N: usize>(v: f64, salt: f64) -> Tangent<N> {
+        let mut x = Tangent::<N>::constant(v);
+        x.d = std::array::from_fn(|d| ((d as f64 + 1.0) * v + salt).sin());
+        x
+    }
+
+    /// A curved `rows` x `cols` lattice moving along every direction, and its rings'
+    /// circulations.
+    fn test_lattice<const N: usize>(rows: usize, cols: usize) -> (Vec<Vec3<Tangent<N>>>, Vec<Tangent<N>>) {
+        let t = test_tangent::<N>;
+        let corners = (0..rows * cols)
+            .map(|k| {
+                let (i, j) = ((k / cols) as f64, (k % cols) as f64);
+                Vec3::new(t(0.3 * i + 0.02 * j, 0.0), t(0.25 * j + 0.1, 1.0), t(0.05 * (i * j).sin(), 2.0))
+            })
+            .collect();
+        let gamma = (0..(rows - 1) * (cols - 1)).map(|k| t(0.4 + 0.1 * k as f64, 3.0)).collect();
+        (corners, gamma)
+    }
+
+    /// The tangent kernel gives the same bits on 1 and on 3 threads (chunks of 32 and
+    /// 16 points, and the points' blocks with them): a lattice with images and enough
+    /// pairs to split the points. (It passes with the chunks not rounded to whole
+    /// blocks, too: faer sums every row of the product in the same order.)
+    #[test]
+    fn tangent_kernel_does_not_depend_on_thread_count() {
+        use crate::core::lattice::push_lattice_segments;
+        const N: usize = 9;
+        let (rows, cols) = (8, 9);
+        let t = test_tangent::<N>;
+        let (corners, gamma) = test_lattice::<N>(rows, cols);
+        let (mut span, mut chord) = (Segments::new(), Segments::new());
+        push_lattice_segments(&corners, &gamma, rows, cols, true, Some(&mut span), Some(&mut chord));
+        let mut pts = Points::default();
+        for k in 0..101 {
+            let x = k as f64;
+            pts.push(Vec3::new(t(0.03 * x - 0.2, 4.0), t(0.02 * x - 0.6, 5.0), t(0.2 + 0.001 * x, 6.0)));
+        }
+        assert!(pts.len() * (span.len() + chord.len()) * (1 + N / 4) >= SERIAL_PAIRS, "several chunks");
+        let on = |threads: usize| {
+            let mut out = Velocities::default();
+            out.zeroed(pts.len());
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+            pool.install(|| add_induced_tangent(&[&span, &chord], &pts, 1e-3, &mut out));
+            out
+        };
+        let (one, three) = (on(1), on(3));
+        for i in 0..pts.len() {
+            for (a, b) in [(&one.u[i], &three.u[i]), (&one.v[i], &three.v[i]), (&one.w[i], &three.w[i])] {
+                assert_eq!(a.v.to_bits(), b.v.to_bits(), "point {i} value");
+                assert!(a.d.iter().zip(&b.d).all(|(x, y)| x.to_bits() == y.to_bits()), "point {i} tangents");
+            }
+        }
+    }
+
     /// The hand-derived kernel derivatives (Eqs 18–19) against forward-mode dual
     /// numbers of the value kernel, one direction at a time: points, both ends and the
     /// circulation all moving, with and without a core, including a point on a
@@ -1104,18 +1181,8 @@ mod tests {
     fn lattice_kernel_equals_segment_kernel_along<const N: usize>() {
         use crate::core::lattice::push_lattice_segments;
         let (rows, cols) = (4, 5);
-        let t = |v: f64, salt: f64| {
-            let mut x = Tangent::<N>::constant(v);
-            x.d = std::array::from_fn(|d| ((d as f64 + 1.0) * v + salt).sin());
-            x
-        };
-        let corners: Vec<Vec3<Tangent<N>>> = (0..rows * cols)
-            .map(|k| {
-                let (i, j) = ((k / cols) as f64, (k % cols) as f64);
-                Vec3::new(t(0.3 * i + 0.02 * j, 0.0), t(0.25 * j + 0.1, 1.0), t(0.05 * (i * j).sin(), 2.0))
-            })
-            .collect();
-        let gamma: Vec<Tangent<N>> = (0..(rows - 1) * (cols - 1)).map(|k| t(0.4 + 0.1 * k as f64, 3.0)).collect();
+        let t = test_tangent::<N>;
+        let (corners, gamma) = test_lattice::<N>(rows, cols);
         let (mut span, mut chord, mut front) = (Segments::new(), Segments::new(), Segments::new());
         push_lattice_segments(&corners, &gamma, rows, cols, true, Some(&mut span), Some(&mut chord));
         span.split_front_into(2 * (cols - 1), &mut front);

@@ -70,7 +70,7 @@ enum Command {
         warm_start: Option<PathBuf>,
         /// Most evaluations: gradient runs (the start and each line search's full
         /// step) and plain simulations (shorter trial points after a backtrack).
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
         max_iter: u32,
         /// Output folder (default: a fresh runs/<case>-optimize-NNN).
         #[arg(long)]
@@ -82,7 +82,7 @@ enum Command {
         /// `table2` (k = 0.1) or `table3` (k = 0.75).
         table: String,
         /// Most evaluations per row (as optimize --max-iter).
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
         max_iter: u32,
         /// Rows to run, in order.
         #[arg(long, default_value = "1,2,3,4,5,6")]

@@ -206,6 +206,10 @@ fn optimize_writes_a_runnable_optimum() {
     let o = flapwing(&["optimize", &case("table3-row1.toml")], dir.path());
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no design variable"));
+    // No evaluations at all is refused (NLopt would read a limit of 0 as none).
+    let o = flapwing(&["optimize", &row, "--max-iter", "0"], dir.path());
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--max-iter"), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]

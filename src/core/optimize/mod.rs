@@ -384,7 +384,8 @@ impl Outcome {
 /// Constraint tolerance: SLSQP needs a non-zero one (with zero it returns the start).
 pub const CONSTRAINT_TOLERANCE: f64 = 1e-6;
 
-/// Run SLSQP from `x0` for at most `max_evals` evaluations; `on_eval` sees each one.
+/// Run SLSQP from `x0` for at most `max_evals` evaluations (0 counts as 1: the start);
+/// `on_eval` sees each one.
 pub fn optimize(problem: &Problem, x0: &[f64], max_evals: u32, on_eval: &mut dyn FnMut(&Evaluation)) -> Outcome {
     optimize_until(problem, x0, max_evals, on_eval, &|| false)
 }
@@ -473,7 +474,8 @@ pub fn optimize_until(
     let upper: Vec<f64> = (0..n).map(|k| problem.upper[k] / scale[k]).collect();
     let _ = opt.set_lower_bounds(&lower);
     let _ = opt.set_upper_bounds(&upper);
-    let _ = opt.set_maxeval(max_evals);
+    // NLopt reads a limit of 0 as none; at least the start is evaluated.
+    let _ = opt.set_maxeval(max_evals.max(1));
     let _ = opt.set_xtol_rel(1e-4);
     let _ = opt.set_ftol_rel(1e-7);
     let m = problem.constraint_count();

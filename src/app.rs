@@ -7,7 +7,7 @@
 //! step, the camera, the panel's size), so a paused window costs nothing.
 
 use crate::case::Case;
-use crate::headless::encode_png;
+use crate::headless::{encode_png, frame_png};
 use crate::output;
 use crate::render::{Camera, Renderer, Target};
 use crate::scene::{Frame, Mesh, Scales, diverging};
@@ -241,9 +241,10 @@ impl App {
         gpu.renderer.render(&gpu.queue, &mut enc, target, &cam);
         gpu.queue.submit([enc.finish()]);
         let path = ex.dir.join(format!("frame_{:05}.png", ex.next));
-        let written = target.read_rgba(&gpu.device, &gpu.queue).and_then(|img| encode_png(&img)).and_then(|png| {
-            output::write_atomic(&path, &png).with_context(|| format!("{}: cannot write", path.display()))
-        });
+        let written =
+            target.read_rgba(&gpu.device, &gpu.queue).and_then(|img| frame_png(img, frame, self.scales)).and_then(
+                |png| output::write_atomic(&path, &png).with_context(|| format!("{}: cannot write", path.display())),
+            );
         if let Err(e) = written {
             self.st.error = Some(format!("export stopped: {e:#}"));
             self.export = None;

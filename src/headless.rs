@@ -139,9 +139,9 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         renderer.render(&queue, &mut enc, &target, &camera);
         queue.submit([enc.finish()]);
-        let img = target.read_rgba(&device, &queue)?;
+        let png = frame_png(target.read_rgba(&device, &queue)?, frame, scales)?;
         let file = format!("frame_{k:05}.png");
-        output::write_atomic(&out.join(&file), &encode_png(&img)?)
+        output::write_atomic(&out.join(&file), &png)
             .with_context(|| format!("{}: cannot write", out.join(&file).display()))?;
         entries.push(FrameEntry { file, step: frame.step, t_over_t: frame.t_over_t, wake_panels: frame.wake_panels() });
         bar.inc(1);
@@ -168,6 +168,15 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     output::write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())
         .with_context(|| format!("{}: cannot write", out.join("manifest.json").display()))?;
     Ok(manifest)
+}
+
+/// A rendered frame as PNG bytes, with its colour legend (ΔCp and Γ/(U c) at
+/// `scales`, as in the window) and its time written in: the `render` command's frames
+/// and the window's exported ones.
+pub fn frame_png(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<Vec<u8>> {
+    let legend = [("wing \u{394}Cp", scales.dcp), ("wake \u{393}/(U c)", scales.gamma)];
+    crate::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
+    encode_png(&img)
 }
 
 /// PNG bytes of an RGBA image (fast compression: a 1280x720 frame in a few ms).

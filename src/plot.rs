@@ -4,6 +4,7 @@
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -126,4 +127,50 @@ pub fn figure(path: &Path, panels: &[Panel], cols: usize, panel_size: (u32, u32)
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png).context("PNG encoding failed")?;
     crate::output::write_atomic(path, &bytes).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// Draw the colour legend of a 3D frame onto `img` (as the window's, top right): one
+/// bar per `(name, magnitude)` on the diverging map, `+m` at the top, 0, `−m` at the
+/// bottom; and `caption` (the time) at the top left. Bars and text are drawn over
+/// the frame; an image too small for them is left as it is.
+pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &str) -> Result<()> {
+    font()?;
+    let (w, h) = img.dimensions();
+    // 140 pixels tall as in the window, shorter in a small frame.
+    let (bar_h, step) = ((h as i32 - 60).min(140), 62i32);
+    if w < 144 || bar_h < 40 {
+        return Ok(());
+    }
+    let mut buf: Vec<u8> = img.pixels().flat_map(|p| [p.0[0], p.0[1], p.0[2]]).collect();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let ink = RGBColor(30, 30, 30);
+        let text = |size: i32, pos: (HPos, VPos)| {
+            TextStyle::from(("sans-serif", size).into_font()).color(&ink).pos(Pos::new(pos.0, pos.1))
+        };
+        let err = |e: DrawingAreaErrorKind<_>| anyhow!("frame legend: {e}");
+        root.draw_text(caption, &text(16, (HPos::Left, VPos::Top)), (12, 10)).map_err(err)?;
+        for (i, (name, m)) in bars.iter().enumerate() {
+            let x = w as i32 - 130 + step * i as i32;
+            let top = 40;
+            let n = 32;
+            for k in 0..n {
+                let v = 1.0 - 2.0 * (k as f32 + 0.5) / n as f32;
+                let [r, g, b] = crate::scene::diverging(v);
+                let c = RGBColor((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
+                let (y0, y1) = (top + bar_h * k / n, top + bar_h * (k + 1) / n);
+                root.draw(&Rectangle::new([(x, y0), (x + 14, y1)], c.filled())).map_err(err)?;
+            }
+            root.draw_text(name, &text(12, (HPos::Center, VPos::Bottom)), (x + 7, top - 4)).map_err(err)?;
+            let label = |s: String, y: i32, v: VPos| root.draw_text(&s, &text(12, (HPos::Left, v)), (x + 17, y));
+            label(format!("+{m:.2}"), top, VPos::Top).map_err(err)?;
+            label("0".to_string(), top + bar_h / 2, VPos::Center).map_err(err)?;
+            label(format!("\u{2212}{m:.2}"), top + bar_h, VPos::Bottom).map_err(err)?;
+        }
+        root.present().map_err(|e| anyhow!("frame legend: {e}"))?;
+    }
+    for (p, rgb) in img.pixels_mut().zip(buf.chunks_exact(3)) {
+        p.0[..3].copy_from_slice(rgb);
+    }
+    Ok(())
 }

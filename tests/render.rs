@@ -155,6 +155,13 @@ fn render_cli_writes_frames_and_a_manifest() {
         assert!(coverage(img) > 0.02, "not blank");
     }
     assert_ne!(imgs[1], imgs[5], "frames change as the wake grows");
+    // The colour legend, top right (the wing's bar 130 pixels from the right edge, 40
+    // from the top, 60 tall in a 120-pixel frame): red at +, blue at −; and the time,
+    // top left, in dark text.
+    let (r, b) = (imgs[5].get_pixel(200 - 123, 42), imgs[5].get_pixel(200 - 123, 97));
+    assert!(r[0] as i32 - r[2] as i32 > 60 && b[2] as i32 - b[0] as i32 > 60, "legend bar {r:?} .. {b:?}");
+    let dark = (12..120).flat_map(|x| (10..24).map(move |y| (x, y))).filter(|&(x, y)| imgs[5].get_pixel(x, y)[0] < 120);
+    assert!(dark.count() > 20, "no caption");
     let wakes: Vec<u64> = frames.iter().map(|f| f["wake_panels"].as_u64().expect("n")).collect();
     assert!(wakes.windows(2).all(|w| w[1] > w[0]), "{wakes:?}");
 }

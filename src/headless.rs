@@ -55,6 +55,8 @@ pub struct Manifest {
     pub camera: CameraEntry,
     /// The adapter that drew the frames.
     pub adapter: String,
+    /// The colour scales (the legend's): |ΔCp| and |Γ/(U c)| drawn at full colour.
+    pub colour_scales: ColourScales,
     /// Frames, in order.
     pub frames: Vec<FrameEntry>,
     /// Seconds simulating.
@@ -63,6 +65,15 @@ pub struct Manifest {
     pub render_seconds: f64,
     /// Frames per second of the drawing phase.
     pub frames_per_second: f64,
+}
+
+/// The colour scales, as written in the manifest.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ColourScales {
+    /// |ΔCp| on the wing drawn at full colour (98th percentile over every step).
+    pub dcp: f32,
+    /// |Γ/(U c)| in the wake drawn at full colour (98th percentile over the last wake).
+    pub gamma: f32,
 }
 
 /// The camera, as written in the manifest.
@@ -110,10 +121,15 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     let steps = sim.params().time.steps;
     let bar = progress(opts.progress, steps as u64, "simulate");
     let mut frames = vec![Frame::capture(&sim)];
+    // The wing's colour scale from every step, drawn or not, so that it does not
+    // depend on `--every` (and matches the window's, which has every step).
+    let mut dcp = frames[0].wing_dcp.clone();
     while !sim.is_done() {
         sim.advance().with_context(|| format!("{}: simulation failed", case_file.display()))?;
+        let frame = Frame::capture(&sim);
+        dcp.extend_from_slice(&frame.wing_dcp);
         if sim.step() % every == 0 || sim.is_done() {
-            frames.push(Frame::capture(&sim));
+            frames.push(frame);
         }
         bar.inc(1);
     }
@@ -127,7 +143,7 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         camera.elevation_deg = el;
         camera.distance_m = d * last.chord_m;
     }
-    let scales = Scales::of(&frames);
+    let scales = Scales::from_values(dcp, &last.wake_gamma);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let mut renderer = Renderer::new(&device);
     let target = Target::new(&device, opts.size);
@@ -159,6 +175,7 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
             target_m: camera.target_m,
         },
         adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+        colour_scales: ColourScales { dcp: scales.dcp, gamma: scales.gamma },
         frames_per_second: entries.len() as f64 / render_seconds.max(1e-9),
         frames: entries,
         simulate_seconds,

@@ -149,11 +149,17 @@ impl Scales {
         let mut wing = Vec::new();
         let mut last = None;
         for f in frames {
-            wing.extend(f.wing_dcp.iter().filter(|x| x.is_finite()).map(|x| x.abs()));
+            wing.extend_from_slice(&f.wing_dcp);
             last = Some(f);
         }
-        let wake: Vec<f32> =
-            last.map(|f| f.wake_gamma.iter().filter(|x| x.is_finite()).map(|x| x.abs()).collect()).unwrap_or_default();
+        Self::from_values(wing, last.map_or(&[][..], |f| &f.wake_gamma))
+    }
+
+    /// The same from the values themselves: every ΔCp that counts (of each step's
+    /// wing, say, where only some steps are drawn) and the last wake's Γ/(U c).
+    pub fn from_values(wing_dcp: Vec<f32>, wake_gamma: &[f32]) -> Self {
+        let wing: Vec<f32> = wing_dcp.into_iter().filter(|x| x.is_finite()).map(f32::abs).collect();
+        let wake: Vec<f32> = wake_gamma.iter().filter(|x| x.is_finite()).map(|x| x.abs()).collect();
         Self { dcp: percentile(wing, 0.98).max(1e-6), gamma: percentile(wake, 0.98).max(1e-6) }
     }
 }

@@ -162,6 +162,16 @@ fn render_cli_writes_frames_and_a_manifest() {
     assert!(r[0] as i32 - r[2] as i32 > 60 && b[2] as i32 - b[0] as i32 > 60, "legend bar {r:?} .. {b:?}");
     let dark = (12..120).flat_map(|x| (10..24).map(move |y| (x, y))).filter(|&(x, y)| imgs[5].get_pixel(x, y)[0] < 120);
     assert!(dark.count() > 20, "no caption");
+    // The colour scales come from every step, so drawing every step gives the same.
+    let all = dir.path().join("all");
+    let o =
+        flapwing(&["render", case.to_str().expect("utf8"), "--out", all.to_str().expect("utf8"), "--size", "200x120"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let every1: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(all.join("manifest.json")).expect("manifest")).expect("json");
+    assert_eq!(every1["frames"].as_array().expect("frames").len(), 21);
+    assert!(manifest["colour_scales"]["dcp"].as_f64().expect("dcp") > 0.0);
+    assert_eq!(every1["colour_scales"], manifest["colour_scales"]);
     let wakes: Vec<u64> = frames.iter().map(|f| f["wake_panels"].as_u64().expect("n")).collect();
     assert!(wakes.windows(2).all(|w| w[1] > w[0]), "{wakes:?}");
 }

@@ -72,6 +72,13 @@ enum Command {
         /// step) and plain simulations (shorter trial points after a backtrack).
         #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
         max_iter: u32,
+        /// Starts in all: the case's (or the warm start) and random designs within 60 %
+        /// of each bound, each run with up to --max-iter evaluations; the best is kept.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        starts: u64,
+        /// Seed of the random starts.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Output folder (default: a fresh runs/<case>-optimize-NNN).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -156,8 +163,9 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Simulate { case, set, out, force }) => simulate(&case, &set, out, force),
         Some(Command::Check { case, set }) => check(&case, &set),
         Some(Command::Study { table, max_iter, rows, out }) => study(&table, max_iter, &rows, out),
-        Some(Command::Optimize { case, set, warm_start, max_iter, out }) => {
-            optimize(&case, &set, warm_start.as_deref(), max_iter, out)
+        Some(Command::Optimize { case, set, warm_start, max_iter, starts, seed, out }) => {
+            let starts = flapwing::study::Starts { count: usize::try_from(starts).unwrap_or(1), seed };
+            optimize(&case, &set, warm_start.as_deref(), max_iter, starts, out)
         }
         Some(Command::Gradient { case, set, method, step, modal, variables, out }) => {
             gradient(&case, &set, &method, step, modal, &variables, out)
@@ -320,11 +328,34 @@ fn gradient(
     Ok(())
 }
 
-fn optimize(path: &Path, set: &[String], warm: Option<&Path>, max_iter: u32, out: Option<PathBuf>) -> Result<()> {
+fn optimize(
+    path: &Path,
+    set: &[String],
+    warm: Option<&Path>,
+    max_iter: u32,
+    starts: flapwing::study::Starts,
+    out: Option<PathBuf>,
+) -> Result<()> {
     let case = Case::load(path, set)?;
     let warm = warm.map(|w| Case::load(w, &[])).transpose()?;
     let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
-    let o = flapwing::study::optimize_case(path, &case, warm.as_ref(), max_iter, &dir)?;
+    let o = flapwing::study::optimize_case(path, &case, warm.as_ref(), max_iter, starts, &dir)?;
+    if o.starts.len() > 1 {
+        for r in &o.starts {
+            println!(
+                "start {}: eta {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}){}",
+                r.start,
+                r.efficiency,
+                if r.feasible { "feasible" } else { "INFEASIBLE" },
+                r.iterations,
+                r.gradient_runs,
+                r.plain_simulations,
+                r.seconds,
+                r.status,
+                if r.start == o.chosen_start { " <- kept" } else { "" }
+            );
+        }
+    }
     if !o.feasible {
         eprintln!("warning: no feasible design found; wrote the least-violating one");
     }

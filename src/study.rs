@@ -40,6 +40,11 @@ pub struct Optimized {
     pub seconds: f64,
     /// NLopt's verdict.
     pub status: String,
+    /// Each start's result (the chosen one's counts are the fields above; `seconds`
+    /// is all of them together).
+    pub starts: Vec<StartResult>,
+    /// The chosen start (its index in `starts`' numbering).
+    pub chosen_start: usize,
     /// Every design variable's name and value at the optimum (free and fixed).
     pub variables: Vec<(String, f64)>,
     /// How many of them were free.
@@ -109,10 +114,66 @@ pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
     Ok(Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?)
 }
 
+/// Where the optimizer starts: the case's own start (or the warm start) and
+/// `count − 1` random designs drawn from `seed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Starts {
+    /// How many starts in all (at least 1).
+    pub count: usize,
+    /// Seed of the random starts (the same seed gives the same starts).
+    pub seed: u64,
+}
+
+impl Default for Starts {
+    /// One start: the case's.
+    fn default() -> Self {
+        Self { count: 1, seed: 0 }
+    }
+}
+
+/// A random start's variables lie within this fraction of each half-range around its
+/// bounds' middle (±60 % of Table 1 for the paper's symmetric bounds): within the
+/// amplitude bound of a sine/cosine pair (0.6² + 0.6² < 1), and mostly within the
+/// deflection limit. Table 3 row 6 from five such starts ended at 0.610–0.614 in three
+/// of five, as from the unmorphed wing.
+pub const RANDOM_START_SPAN: f64 = 0.6;
+
+/// How one start of [`optimize_case`] ended (`summary.json`'s `starts`, `starts.csv`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StartResult {
+    /// 0 for the case's start, then the random ones in order.
+    pub start: usize,
+    /// The start's chosen design: efficiency.
+    pub efficiency: f64,
+    /// Whether it satisfies every constraint.
+    pub feasible: bool,
+    /// Its largest constraint violation.
+    pub max_violation: f64,
+    /// SLSQP iterations.
+    pub iterations: usize,
+    /// Gradient runs.
+    pub gradient_runs: usize,
+    /// Plain simulations.
+    pub plain_simulations: usize,
+    /// Seconds.
+    pub seconds: f64,
+    /// NLopt's verdict.
+    pub status: String,
+}
+
 /// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
-/// start where it names the same variables) and write `optimum.toml`,
-/// `iterations.csv` and `summary.json` (last) into `dir`.
-pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u32, dir: &Path) -> Result<Optimized> {
+/// start where it names the same variables) from each of `starts`, each with up to
+/// `max_iter` evaluations, and write the best run's `optimum.toml`, `iterations.csv`
+/// and `summary.json` (last) into `dir`, with `starts.csv` when there is more than one
+/// start. The best run: the highest feasible efficiency, else the least violation.
+pub fn optimize_case(
+    path: &Path,
+    case: &Case,
+    warm: Option<&Case>,
+    max_iter: u32,
+    starts: Starts,
+    dir: &Path,
+) -> Result<Optimized> {
     let settings = case.optimize_settings()?;
     let problem =
         Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
@@ -127,29 +188,70 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
     }
     let b = problem.baseline;
     let started = Instant::now();
-    let bar = output::progress(
-        u64::from(max_iter),
-        &path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned()),
-    );
-    let mut best_eta = f64::NEG_INFINITY;
-    let outcome = optimize(&problem, &x0, max_iter, &mut |e| {
-        if e.violation <= CONSTRAINT_TOLERANCE {
-            best_eta = best_eta.max(e.efficiency());
-        }
-        bar.inc(1);
-        bar.set_prefix(format!(
-            "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
-            e.efficiency(),
-            best_eta,
-            b.efficiency,
-            e.violation
-        ));
-    });
-    bar.finish_and_clear();
-    let seconds = started.elapsed().as_secs_f64();
-    if outcome.history.is_empty() {
-        bail!("{}: the start point cannot be simulated", path.display());
+    let name = path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned());
+    let count = starts.count.max(1);
+    let mut rng = fastrand::Rng::with_seed(starts.seed);
+    let mut runs = Vec::with_capacity(count);
+    for s in 0..count {
+        let x = if s == 0 {
+            x0.clone()
+        } else {
+            (0..x0.len())
+                .map(|k| {
+                    let (lo, hi) = (problem.lower[k], problem.upper[k]);
+                    0.5 * (lo + hi) + 0.5 * (hi - lo) * RANDOM_START_SPAN * (2.0 * rng.f64() - 1.0)
+                })
+                .collect()
+        };
+        let label = if count > 1 { format!("{name} start {}/{count}", s + 1) } else { name.clone() };
+        let bar = output::progress(u64::from(max_iter), &label);
+        let mut best_eta = f64::NEG_INFINITY;
+        let run_started = Instant::now();
+        let outcome = optimize(&problem, &x, max_iter, &mut |e| {
+            if e.violation <= CONSTRAINT_TOLERANCE {
+                best_eta = best_eta.max(e.efficiency());
+            }
+            bar.inc(1);
+            bar.set_prefix(format!(
+                "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
+                e.efficiency(),
+                best_eta,
+                b.efficiency,
+                e.violation
+            ));
+        });
+        bar.finish_and_clear();
+        runs.push((outcome, run_started.elapsed().as_secs_f64()));
     }
+    let seconds = started.elapsed().as_secs_f64();
+    let results: Vec<StartResult> = runs
+        .iter()
+        .enumerate()
+        .filter_map(|(s, (o, secs))| {
+            let e = &o.history[o.chosen()?];
+            Some(StartResult {
+                start: s,
+                efficiency: e.efficiency(),
+                feasible: o.best.is_some(),
+                max_violation: e.violation,
+                iterations: o.iterations,
+                gradient_runs: o.gradients,
+                plain_simulations: o.simulations,
+                seconds: *secs,
+                status: o.status.clone(),
+            })
+        })
+        .collect();
+    let Some(chosen) = results
+        .iter()
+        .filter(|r| r.feasible)
+        .max_by(|a, b| a.efficiency.total_cmp(&b.efficiency))
+        .or_else(|| results.iter().min_by(|a, b| a.max_violation.total_cmp(&b.max_violation)))
+        .map(|r| r.start)
+    else {
+        bail!("{}: the start point cannot be simulated", path.display());
+    };
+    let outcome = runs.swap_remove(chosen).0;
     let feasible = outcome.best.is_some();
     let pick = outcome.chosen().unwrap_or(0);
     let best = &outcome.history[pick];
@@ -175,6 +277,13 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         w.write_record(&row)?;
     }
     write("iterations.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    if results.len() > 1 {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in &results {
+            w.serialize(r)?;
+        }
+        write("starts.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    }
     // In the case's own terms (a sin/cos pair as amplitude and phase).
     let variables: Vec<(String, f64)> =
         problem.design.iter().zip(problem.design_at(&best.x)).map(|(v, x)| (v.name.clone(), x)).collect();
@@ -187,6 +296,7 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
         "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
         "seconds": seconds, "status": outcome.status,
+        "chosen_start": chosen, "starts": results,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
     });
@@ -205,6 +315,8 @@ pub fn optimize_case(path: &Path, case: &Case, warm: Option<&Case>, max_iter: u3
         simulations: outcome.simulations,
         seconds,
         status: outcome.status,
+        starts: results,
+        chosen_start: chosen,
         variables,
         free: problem.variables.len(),
     })
@@ -496,7 +608,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
                 carry_schedules(o, &mut case);
             }
             eprintln!("{}: {}", path.display(), title);
-            let o = optimize_case(&path, &case, None, max_iter, &row_dir)?;
+            let o = optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir)?;
             optima.push(o.optimum.clone());
             StudyRow {
                 row: r,

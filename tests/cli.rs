@@ -246,3 +246,43 @@ fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("table2 or table3"));
 }
+
+/// `optimize --starts 3`: the case's start and two random ones, each optimized; the
+/// kept design is the best feasible of the three, `starts.csv` lists all three, and
+/// the same seed draws the same starts (the runs are deterministic).
+#[test]
+fn optimize_from_several_starts_keeps_the_best() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let row = case("table3-row2.toml");
+    let run = |name: &str, seed: &str| {
+        let out = dir.path().join(name);
+        let mut args = vec!["optimize", row.as_str(), "--starts", "3", "--seed", seed, "--max-iter", "6"];
+        args.extend(["--out", out.to_str().expect("utf-8")]);
+        for s in ["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"] {
+            args.extend(["--set", s]);
+        }
+        let o = flapwing(&args, dir.path());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let starts = std::fs::read_to_string(out.join("starts.csv")).expect("starts.csv");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+        (starts, summary)
+    };
+    let (starts, summary) = run("a", "7");
+    let mut r = csv::Reader::from_reader(starts.as_bytes());
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.expect("record")).collect();
+    assert_eq!(rows.len(), 3, "{starts}");
+    let eta: Vec<f64> = rows.iter().map(|x| x[1].parse().expect("number")).collect();
+    let feasible: Vec<bool> = rows.iter().map(|x| &x[2] == "true").collect();
+    let best = (0..3).filter(|&k| feasible[k]).max_by(|&a, &b| eta[a].total_cmp(&eta[b])).expect("a feasible start");
+    assert_eq!(summary["chosen_start"], best);
+    assert_eq!(summary["efficiency"].as_f64().expect("number"), eta[best]);
+    assert_eq!(summary["starts"].as_array().expect("starts").len(), 3);
+    assert!(eta[1] != eta[0] || eta[2] != eta[0], "the random starts ran as the case's: {eta:?}");
+    // The same seed: the same starts and results (the seconds aside).
+    let (again, _) = run("b", "7");
+    let strip = |s: &str| s.lines().map(|l| l.split(',').take(7).collect::<Vec<_>>().join(",")).collect::<Vec<_>>();
+    assert_eq!(strip(&starts), strip(&again));
+    let o = flapwing(&["optimize", &row, "--starts", "0"], dir.path());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--starts"));
+}

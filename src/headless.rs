@@ -126,10 +126,12 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     let mut dcp = frames[0].wing_dcp.clone();
     while !sim.is_done() {
         sim.advance().with_context(|| format!("{}: simulation failed", case_file.display()))?;
-        let frame = Frame::capture(&sim);
-        dcp.extend_from_slice(&frame.wing_dcp);
         if sim.step() % every == 0 || sim.is_done() {
+            let frame = Frame::capture(&sim);
+            dcp.extend_from_slice(&frame.wing_dcp);
             frames.push(frame);
+        } else {
+            dcp.extend(Frame::wing_dcp_of(&sim));
         }
         bar.inc(1);
     }

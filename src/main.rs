@@ -340,7 +340,7 @@ fn optimize(
     let warm = warm.map(|w| Case::load(w, &[])).transpose()?;
     let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
     let o = flapwing::study::optimize_case(path, &case, warm.as_ref(), max_iter, starts, &dir)?;
-    if o.starts.len() > 1 {
+    if starts.count > 1 {
         for r in &o.starts {
             println!(
                 "start {}: eta {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}){}",

@@ -134,13 +134,13 @@ pub fn figure(path: &Path, panels: &[Panel], cols: usize, panel_size: (u32, u32)
 /// bottom; and `caption` (the time) at the top left. Bars and text are drawn over
 /// the frame; an image too small for them is left as it is.
 pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &str) -> Result<()> {
-    font()?;
     let (w, h) = img.dimensions();
     // 140 pixels tall as in the window, shorter in a small frame.
     let (bar_h, step) = ((h as i32 - 60).min(140), 62i32);
     if w < 144 || bar_h < 40 {
         return Ok(());
     }
+    font()?;
     let mut buf: Vec<u8> = img.pixels().flat_map(|p| [p.0[0], p.0[1], p.0[2]]).collect();
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
@@ -159,13 +159,14 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &
                 let [r, g, b] = crate::scene::diverging(v);
                 let c = RGBColor((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
                 let (y0, y1) = (top + bar_h * k / n, top + bar_h * (k + 1) / n);
-                root.draw(&Rectangle::new([(x, y0), (x + 14, y1)], c.filled())).map_err(err)?;
+                // plotters fills both corners: 14 pixels wide, bar_h / n tall.
+                root.draw(&Rectangle::new([(x, y0), (x + 13, y1 - 1)], c.filled())).map_err(err)?;
             }
             root.draw_text(name, &text(12, (HPos::Center, VPos::Bottom)), (x + 7, top - 4)).map_err(err)?;
             let label = |s: String, y: i32, v: VPos| root.draw_text(&s, &text(12, (HPos::Left, v)), (x + 17, y));
             label(format!("+{m:.2}"), top, VPos::Top).map_err(err)?;
             label("0".to_string(), top + bar_h / 2, VPos::Center).map_err(err)?;
-            label(format!("\u{2212}{m:.2}"), top + bar_h, VPos::Bottom).map_err(err)?;
+            label(format!("-{m:.2}"), top + bar_h, VPos::Bottom).map_err(err)?;
         }
         root.present().map_err(|e| anyhow!("frame legend: {e}"))?;
     }

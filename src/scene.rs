@@ -36,13 +36,21 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// The wing's ΔCp per panel (full span, as [`Frame::wing_dcp`]) at the current
+    /// step, without the rest of a frame (the wake's copy).
+    pub fn wing_dcp_of<T: Real>(sim: &Simulation<T>) -> Vec<f32> {
+        let p = sim.params();
+        let q = p.dynamic_pressure_pa();
+        let dcp: Vec<f32> = sim.pressure().iter().map(|x| (x.value() / q) as f32).collect();
+        full_span_cells(&dcp, sim.lattice().cols - 1, p.wake.symmetry)
+    }
+
     /// Capture the simulation's last step.
     pub fn capture<T: Real>(sim: &Simulation<T>) -> Self {
         let p = sim.params();
         let step = sim.step();
         let loads = &sim.history()[step];
         let shift = (p.motion.speed_m_s * loads.t_s) as f32;
-        let q = p.dynamic_pressure_pa();
         let uc = p.motion.speed_m_s * p.wing.root_chord_m;
         let mirror = p.wake.symmetry;
         let to_f32 =
@@ -50,9 +58,8 @@ impl Frame {
         let lat = sim.lattice();
         let cols = lat.cols;
         let nodes: Vec<[f32; 3]> = sim.surface_nodes().iter().map(to_f32).collect();
-        let dcp: Vec<f32> = sim.pressure().iter().map(|x| (x.value() / q) as f32).collect();
         let (wing_nodes, wing_cols) = full_span_nodes(&nodes, cols, mirror);
-        let wing_dcp = full_span_cells(&dcp, cols - 1, mirror);
+        let wing_dcp = Self::wing_dcp_of(sim);
         let wake = sim.wake();
         let wn: Vec<[f32; 3]> = wake.corners.iter().map(to_f32).collect();
         let wg: Vec<f32> = wake.gamma.iter().map(|g| (g.value() / uc) as f32).collect();

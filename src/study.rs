@@ -203,7 +203,7 @@ pub fn optimize_case(
                 })
                 .collect()
         };
-        let label = if count > 1 { format!("{name} start {}/{count}", s + 1) } else { name.clone() };
+        let label = if count > 1 { format!("{name} start {s} (of 0-{})", count - 1) } else { name.clone() };
         let bar = output::progress(u64::from(max_iter), &label);
         let mut best_eta = f64::NEG_INFINITY;
         let run_started = Instant::now();
@@ -227,28 +227,40 @@ pub fn optimize_case(
     let results: Vec<StartResult> = runs
         .iter()
         .enumerate()
-        .filter_map(|(s, (o, secs))| {
-            let e = &o.history[o.chosen()?];
-            Some(StartResult {
+        .map(|(s, (o, secs))| {
+            // A start that could not be simulated at all: NaN, never chosen.
+            let (efficiency, violation) = o.chosen().map_or((f64::NAN, f64::NAN), |i| {
+                let e = &o.history[i];
+                (e.efficiency(), e.violation)
+            });
+            StartResult {
                 start: s,
-                efficiency: e.efficiency(),
+                efficiency,
                 feasible: o.best.is_some(),
-                max_violation: e.violation,
+                max_violation: violation,
                 iterations: o.iterations,
                 gradient_runs: o.gradients,
                 plain_simulations: o.simulations,
                 seconds: *secs,
-                status: o.status.clone(),
-            })
+                status: if o.history.is_empty() { "cannot be simulated".into() } else { o.status.clone() },
+            }
         })
         .collect();
     let Some(chosen) = results
         .iter()
         .filter(|r| r.feasible)
         .max_by(|a, b| a.efficiency.total_cmp(&b.efficiency))
-        .or_else(|| results.iter().min_by(|a, b| a.max_violation.total_cmp(&b.max_violation)))
+        .or_else(|| {
+            results
+                .iter()
+                .filter(|r| !r.max_violation.is_nan())
+                .min_by(|a, b| a.max_violation.total_cmp(&b.max_violation))
+        })
         .map(|r| r.start)
     else {
+        if count > 1 {
+            bail!("{}: no start could be simulated", path.display());
+        }
         bail!("{}: the start point cannot be simulated", path.display());
     };
     let outcome = runs.swap_remove(chosen).0;
@@ -277,12 +289,16 @@ pub fn optimize_case(
         w.write_record(&row)?;
     }
     write("iterations.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
-    if results.len() > 1 {
+    if count > 1 {
         let mut w = csv::Writer::from_writer(Vec::new());
         for r in &results {
             w.serialize(r)?;
         }
         write("starts.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    } else if dir.join("starts.csv").exists() {
+        // A folder reused for one start: no stale list of another run's starts.
+        std::fs::remove_file(dir.join("starts.csv"))
+            .with_context(|| format!("{}: cannot remove", dir.join("starts.csv").display()))?;
     }
     // In the case's own terms (a sin/cos pair as amplitude and phase).
     let variables: Vec<(String, f64)> =

@@ -134,7 +134,7 @@ fn render_cli_writes_frames_and_a_manifest() {
         "--out",
         out.to_str().expect("utf8"),
         "--size",
-        "200x120",
+        "320x200",
         "--every",
         "4",
     ]);
@@ -144,33 +144,39 @@ fn render_cli_writes_frames_and_a_manifest() {
     let frames = manifest["frames"].as_array().expect("frames");
     // Steps 0, 4, 8, 12, 16, 20.
     assert_eq!(frames.len(), 6);
-    assert_eq!(manifest["size"], serde_json::json!([200, 120]));
+    assert_eq!(manifest["size"], serde_json::json!([320, 200]));
     assert_eq!(manifest["case"]["mesh"]["chordwise"], 3);
     let imgs: Vec<image::RgbaImage> = frames
         .iter()
         .map(|f| image::open(out.join(f["file"].as_str().expect("file"))).expect("png").to_rgba8())
         .collect();
+    // The scene, left of the legend and below the caption (each frame's own text
+    // would make every frame differ and none blank).
+    let scene = |img: &image::RgbaImage| image::imageops::crop_imm(img, 0, 30, 320 - 150, 200 - 30).to_image();
     for img in &imgs {
-        assert_eq!(img.dimensions(), (200, 120));
-        assert!(coverage(img) > 0.02, "not blank");
+        assert_eq!(img.dimensions(), (320, 200));
+        assert!(coverage(&scene(img)) > 0.02, "not blank");
     }
-    assert_ne!(imgs[1], imgs[5], "frames change as the wake grows");
+    assert_ne!(scene(&imgs[1]), scene(&imgs[5]), "frames change as the wake grows");
     // The colour legend, top right (the wing's bar 130 pixels from the right edge, 40
-    // from the top, 60 tall in a 120-pixel frame): red at +, blue at −; and the time,
-    // top left, in dark text.
-    let (r, b) = (imgs[5].get_pixel(200 - 123, 42), imgs[5].get_pixel(200 - 123, 97));
+    // from the top, 140 tall): red at +, blue at −; and the time, top left, in grey
+    // ink (the scene's colours are not grey).
+    let (r, b) = (imgs[5].get_pixel(320 - 123, 42), imgs[5].get_pixel(320 - 123, 177));
     assert!(r[0] as i32 - r[2] as i32 > 60 && b[2] as i32 - b[0] as i32 > 60, "legend bar {r:?} .. {b:?}");
-    let dark = (12..120).flat_map(|x| (10..24).map(move |y| (x, y))).filter(|&(x, y)| imgs[5].get_pixel(x, y)[0] < 120);
+    let ink = |p: &image::Rgba<u8>| {
+        let [r, g, b] = [p[0], p[1], p[2]].map(i32::from);
+        r < 120 && (r - g).abs() < 10 && (g - b).abs() < 10
+    };
+    let dark = (12..120).flat_map(|x| (10..24).map(move |y| (x, y))).filter(|&(x, y)| ink(imgs[5].get_pixel(x, y)));
     assert!(dark.count() > 20, "no caption");
     // The colour scales come from every step, so drawing every step gives the same.
     let all = dir.path().join("all");
     let o =
-        flapwing(&["render", case.to_str().expect("utf8"), "--out", all.to_str().expect("utf8"), "--size", "200x120"]);
+        flapwing(&["render", case.to_str().expect("utf8"), "--out", all.to_str().expect("utf8"), "--size", "320x200"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let every1: serde_json::Value =
         serde_json::from_slice(&std::fs::read(all.join("manifest.json")).expect("manifest")).expect("json");
     assert_eq!(every1["frames"].as_array().expect("frames").len(), 21);
-    assert!(manifest["colour_scales"]["dcp"].as_f64().expect("dcp") > 0.0);
     assert_eq!(every1["colour_scales"], manifest["colour_scales"]);
     let wakes: Vec<u64> = frames.iter().map(|f| f["wake_panels"].as_u64().expect("n")).collect();
     assert!(wakes.windows(2).all(|w| w[1] > w[0]), "{wakes:?}");

@@ -74,8 +74,8 @@ enum Command {
         max_iter: u32,
         /// Starts in all: the case's (or the warm start) and random designs within 60 %
         /// of each bound, each run with up to --max-iter evaluations; the best is kept.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
-        starts: u64,
+        #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
+        starts: usize,
         /// Seed of the random starts.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -164,7 +164,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Check { case, set }) => check(&case, &set),
         Some(Command::Study { table, max_iter, rows, out }) => study(&table, max_iter, &rows, out),
         Some(Command::Optimize { case, set, warm_start, max_iter, starts, seed, out }) => {
-            let starts = flapwing::study::Starts { count: usize::try_from(starts).unwrap_or(1), seed };
+            let starts = flapwing::study::Starts { count: starts, seed };
             optimize(&case, &set, warm_start.as_deref(), max_iter, starts, out)
         }
         Some(Command::Gradient { case, set, method, step, modal, variables, out }) => {

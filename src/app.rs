@@ -10,7 +10,7 @@ use crate::case::Case;
 use crate::headless::{encode_png, frame_png};
 use crate::output;
 use crate::render::{Camera, Renderer, Target};
-use crate::scene::{Frame, Mesh, Scales, diverging};
+use crate::scene::{Frame, Mesh, Scales, diverging, scale_label};
 use crate::ui::{self, Action, UiState};
 use crate::worker::{Command, Event, RunState, Snapshot, Worker};
 use anyhow::{Context, Result};
@@ -509,9 +509,21 @@ fn legend(ui: &egui::Ui, rect: egui::Rect, scales: Scales) {
             );
         }
         painter.text(egui::pos2(x + 7.0, top - 4.0), egui::Align2::CENTER_BOTTOM, name, font.clone(), ink);
-        painter.text(egui::pos2(x + 17.0, top), egui::Align2::LEFT_TOP, format!("+{s:.2}"), font.clone(), ink);
+        painter.text(
+            egui::pos2(x + 17.0, top),
+            egui::Align2::LEFT_TOP,
+            format!("+{}", scale_label(s)),
+            font.clone(),
+            ink,
+        );
         painter.text(egui::pos2(x + 17.0, top + h * 0.5), egui::Align2::LEFT_CENTER, "0", font.clone(), ink);
-        painter.text(egui::pos2(x + 17.0, top + h), egui::Align2::LEFT_BOTTOM, format!("-{s:.2}"), font.clone(), ink);
+        painter.text(
+            egui::pos2(x + 17.0, top + h),
+            egui::Align2::LEFT_BOTTOM,
+            format!("-{}", scale_label(s)),
+            font.clone(),
+            ink,
+        );
     }
 }
 

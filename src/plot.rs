@@ -149,7 +149,9 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &
             TextStyle::from(("sans-serif", size).into_font()).color(&ink).pos(Pos::new(pos.0, pos.1))
         };
         let err = |e: DrawingAreaErrorKind<_>| anyhow!("frame legend: {e}");
-        root.draw_text(caption, &text(16, (HPos::Left, VPos::Top)), (12, 10)).map_err(err)?;
+        // Smaller in a narrow frame, where the 16-pixel caption would reach the bar names.
+        let caption_size = if w < 360 { 12 } else { 16 };
+        root.draw_text(caption, &text(caption_size, (HPos::Left, VPos::Top)), (12, 10)).map_err(err)?;
         for (i, (name, m)) in bars.iter().enumerate() {
             let x = w as i32 - 130 + step * i as i32;
             let top = 40;
@@ -164,9 +166,9 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &
             }
             root.draw_text(name, &text(12, (HPos::Center, VPos::Bottom)), (x + 7, top - 4)).map_err(err)?;
             let label = |s: String, y: i32, v: VPos| root.draw_text(&s, &text(12, (HPos::Left, v)), (x + 17, y));
-            label(format!("+{m:.2}"), top, VPos::Top).map_err(err)?;
+            label(format!("+{}", crate::scene::scale_label(*m)), top, VPos::Top).map_err(err)?;
             label("0".to_string(), top + bar_h / 2, VPos::Center).map_err(err)?;
-            label(format!("-{m:.2}"), top + bar_h, VPos::Bottom).map_err(err)?;
+            label(format!("-{}", crate::scene::scale_label(*m)), top + bar_h, VPos::Bottom).map_err(err)?;
         }
         root.present().map_err(|e| anyhow!("frame legend: {e}"))?;
     }

@@ -356,8 +356,8 @@ fn optimize(
             );
         }
     }
-    if !o.feasible {
-        eprintln!("warning: no feasible design found; wrote the least-violating one");
+    for w in &o.warnings {
+        eprintln!("warning: {w}");
     }
     println!(
         "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",

@@ -49,6 +49,10 @@ pub struct Optimized {
     pub variables: Vec<(String, f64)>,
     /// How many of them were free.
     pub free: usize,
+    /// What the user should know about the run, one line each (the start outside its
+    /// bounds, design points that could not be simulated, the evaluation limit
+    /// reached, no feasible design); also `summary.json`'s `warnings`.
+    pub warnings: Vec<String>,
 }
 
 /// `n` spline knots sampling `amp sin(2π t/T + phase)` at t/T = k/n.
@@ -177,15 +181,21 @@ pub fn optimize_case(
     let settings = case.optimize_settings()?;
     let problem =
         Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
-    let mut x0 = problem.start();
+    let mut x0: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
     if let Some(w) = warm {
         let all = Settings { free: None, ..settings };
         let start = Problem::with_settings(w.resolve()?, all).context("the warm start")?;
         for (k, v) in problem.variables.iter().enumerate() {
-            let found = start.variables.iter().find(|s| s.name == v.name);
-            x0[k] = found.map_or(x0[k], |s| s.value).clamp(problem.lower[k], problem.upper[k]);
+            x0[k] = start.variables.iter().find(|s| s.name == v.name).map_or(x0[k], |s| s.value);
         }
     }
+    // A start beyond a bound starts at the bound, and the user is told.
+    let mut warnings: Vec<String> = problem
+        .out_of_bounds(&x0)
+        .into_iter()
+        .map(|w| format!("the start's {w}: started from within the bounds"))
+        .collect();
+    let x0 = problem.clamp(&x0);
     let b = problem.baseline;
     let started = Instant::now();
     let name = path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned());
@@ -265,6 +275,24 @@ pub fn optimize_case(
     };
     let outcome = runs.swap_remove(chosen).0;
     let feasible = outcome.best.is_some();
+    if let Some((_, why)) = outcome.failures.first() {
+        warnings.push(format!(
+            "{} of {} design points could not be simulated (NaN to SLSQP, which stepped back from them); the first: {why}",
+            outcome.failures.len(),
+            outcome.failures.len() + outcome.history.len()
+        ));
+    }
+    if outcome.at_evaluation_limit() {
+        warnings.push(format!(
+            "stopped at the evaluation limit ({max_iter}) before NLopt's tolerances were met; the best {} design so far \
+             is written (go on from it with --warm-start {})",
+            if feasible { "feasible" } else { "(least-violating)" },
+            dir.join("optimum.toml").display()
+        ));
+    }
+    if !feasible {
+        warnings.push("no feasible design found; wrote the least-violating one".into());
+    }
     let pick = outcome.chosen().unwrap_or(0);
     let best = &outcome.history[pick];
     let optimum = case_at(case, &problem, &best.x)?;
@@ -305,6 +333,12 @@ pub fn optimize_case(
         problem.design.iter().zip(problem.design_at(&best.x)).map(|(v, x)| (v.name.clone(), x)).collect();
     let vars: serde_json::Map<String, serde_json::Value> =
         variables.iter().map(|(n, x)| (n.clone(), serde_json::json!(x))).collect();
+    // The figures re-run the baseline and the optimum; a figure that cannot be drawn
+    // costs a warning, not the optimization's results.
+    let figures = || -> Result<()> { optimum_figures(&case.resolve()?, &optimum.resolve()?, dir) };
+    if let Err(e) = figures() {
+        warnings.push(format!("the figures could not be drawn: {e:#}"));
+    }
     let summary = serde_json::json!({
         "case": path.display().to_string(),
         "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
@@ -315,8 +349,8 @@ pub fn optimize_case(
         "chosen_start": chosen, "starts": results,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
+        "warnings": warnings,
     });
-    optimum_figures(&case.resolve()?, &optimum.resolve()?, dir)?;
     write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
     Ok(Optimized {
         optimum,
@@ -335,6 +369,7 @@ pub fn optimize_case(
         chosen_start: chosen,
         variables,
         free: problem.variables.len(),
+        warnings,
     })
 }
 
@@ -625,6 +660,9 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             }
             eprintln!("{}: {}", path.display(), title);
             let o = optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir)?;
+            for w in &o.warnings {
+                eprintln!("row {r}: note: {w}");
+            }
             optima.push(o.optimum.clone());
             StudyRow {
                 row: r,

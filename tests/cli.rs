@@ -192,6 +192,24 @@ fn optimize_writes_a_runnable_optimum() {
             assert_eq!((img.width(), img.height()), (w, h), "{name}");
         }
     }
+    // Baseline and optimum both drawn in every panel of the loads (three panels in a
+    // row) and of the normal force (two by two; this half-period window has the
+    // instants t/T = 0, 1/4, 1/2 only, so three panels): pixels of the first two
+    // series colours (src/plot.rs COLOURS: blue, red), more of each in a panel than
+    // its legend's sample line alone has (about 20).
+    for (name, cols, rows, panels) in [("loads.png", 3, 1, 3), ("normal_force.png", 2, 2, 3)] {
+        let img = image::open(out.join(name)).expect("figure").to_rgb8();
+        let (pw, ph) = (img.width() / cols, img.height() / rows);
+        for (c, r) in (0..rows).flat_map(|r| (0..cols).map(move |c| (c, r))).take(panels) {
+            for rgb in [[31u8, 119, 180], [214, 39, 40]] {
+                let n = (c * pw..(c + 1) * pw)
+                    .flat_map(|x| (r * ph..(r + 1) * ph).map(move |y| (x, y)))
+                    .filter(|&(x, y)| img.get_pixel(x, y).0 == rgb)
+                    .count();
+                assert!(n > 100, "{name} panel ({c}, {r}): {n} pixels of {rgb:?}");
+            }
+        }
+    }
     // The optimum runs as is and reproduces the reported efficiency.
     let again = dir.path().join("again");
     let o = flapwing(
@@ -285,4 +303,65 @@ fn optimize_from_several_starts_keeps_the_best() {
     assert_eq!(strip(&starts), strip(&again));
     let o = flapwing(&["optimize", &row, "--starts", "0"], dir.path());
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--starts"));
+}
+
+/// What `optimize` tells the user, on stderr and in `summary.json`'s `warnings`: a
+/// start outside the bounds (started on the bound, its phase kept), the evaluation
+/// limit reached (the best feasible design so far written), a problem with no
+/// feasible design (the least-violating one written); and `--warm-start` starts from
+/// an earlier optimum.
+#[test]
+fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let row = case("table3-row2.toml");
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["optimize", row.as_str(), "--out", out.to_str().expect("utf-8")];
+        for s in ["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"] {
+            args.extend(["--set", s]);
+        }
+        args.extend(extra);
+        let o = flapwing(&args, dir.path());
+        let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(o.status.success(), "{stderr}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+        let csv = std::fs::read_to_string(out.join("iterations.csv")).expect("iterations");
+        let mut r = csv::Reader::from_reader(csv.as_bytes());
+        let header = r.headers().expect("header").clone();
+        let rows: Vec<Vec<f64>> =
+            r.records().map(|x| x.expect("record").iter().map(|v| v.parse().expect("number")).collect()).collect();
+        let col = |name: &str| header.iter().position(|h| h == name).expect("column");
+        (stderr, summary, rows, [col("efficiency"), col("max_violation"), col("twist1.amplitude_deg")])
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-8 * b.abs().max(1e-6);
+    // A 40° twist against a bound of 30°, lift free: the start on the bound is
+    // feasible, and the next points (just outside the bound) are not.
+    let sets = ["--set", "morphing.twist1.amplitude_deg=40", "--set", "morphing.twist1.phase_deg=60"];
+    let problem = ["--set", "optimize.twist1_bound_deg=30", "--set", "optimize.min_lift=\"none\"", "--max-iter", "3"];
+    let (stderr, s, rows, [eta, viol, amp]) = run("limit", &[&sets[..], &problem].concat());
+    assert!(stderr.contains("warning: the start's twist1.amplitude_deg = 40 is above its bound 30"), "{stderr}");
+    assert!(stderr.contains("warning: stopped at the evaluation limit (3)"), "{stderr}");
+    assert_eq!(s["status"], "MaxEvalReached");
+    assert_eq!(s["warnings"].as_array().expect("warnings").len(), 2, "{}", s["warnings"]);
+    assert!(close(rows[0][amp], 30.0), "started at amplitude {}", rows[0][amp]);
+    // The design written is the best feasible one evaluated.
+    let best = rows.iter().filter(|r| r[viol] <= 1e-6).map(|r| r[eta]).fold(f64::NEG_INFINITY, f64::max);
+    assert!(s["feasible"].as_bool().expect("bool") && close(s["efficiency"].as_f64().expect("number"), best));
+    // Warm-started from it: the first design point is its optimum.
+    let optimum = dir.path().join("limit/optimum.toml");
+    let (_, _, warm, _) = run("warm", &["--warm-start", optimum.to_str().expect("utf-8"), "--max-iter", "1"]);
+    let written = s["design_variables"]["twist1.amplitude_deg"].as_f64().expect("number");
+    assert!(close(warm[0][amp], written), "warm start at {}, the optimum at {written}", warm[0][amp]);
+    // No feasible design: lift can never reach 100.
+    let (stderr, s, rows, [_, viol, _]) = run("infeasible", &["--set", "optimize.min_lift=100", "--max-iter", "3"]);
+    assert!(stderr.contains("warning: no feasible design found; wrote the least-violating one"), "{stderr}");
+    assert_eq!(s["feasible"], false);
+    let least = rows.iter().map(|r| r[viol]).fold(f64::INFINITY, f64::min);
+    assert!(close(s["max_violation"].as_f64().expect("number"), least));
+    // A warm start that does not exist: one line naming it.
+    let o = flapwing(&["optimize", &row, "--warm-start", "no-such-optimum.toml"], dir.path());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr.contains("no-such-optimum.toml") && stderr.lines().count() == 1, "{stderr}");
 }

@@ -3,7 +3,8 @@
 
 mod common;
 use common::*;
-use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Problem, Settings, optimize};
+use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Problem, Settings, optimize, optimize_with};
+use flapwing::core::solver::SolveError;
 
 const COARSE: [&str; 4] = ["mesh.chordwise=4", "mesh.spanwise=6", "time.periods=0.75", "time.average_periods=0.5"];
 
@@ -175,4 +176,124 @@ fn trial_points_are_plain_simulations() {
     for (a, b) in [(t.efficiency(), full.efficiency()), (t.g.cl.0, full.g.cl.0), (t.violation, full.violation)] {
         assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-3), "{a} vs {b}");
     }
+}
+
+/// A simulation that fails at a trial point (here SLSQP's first full step, standing
+/// in for a design the solver cannot run) is NaN to SLSQP, which steps back from it:
+/// the optimization goes on, keeps the failure with its reason, and ends as it would
+/// have without it, feasible and well above the baseline (coarse Table 3 row 2, as in
+/// `twist_sinusoid_beats_the_baseline_at_k075`).
+#[test]
+fn a_design_that_cannot_be_simulated_is_stepped_back_from() {
+    let problem = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
+    let calls = std::cell::Cell::new(0);
+    let evaluate = |x: &[f64], gradient: bool| {
+        calls.set(calls.get() + 1);
+        if calls.get() == 2 {
+            return Err(SolveError::NonFinite { step: 7, what: "circulation" });
+        }
+        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
+    };
+    let outcome = optimize_with(&problem, &problem.start(), 40, &mut |_| {}, &|| false, &evaluate);
+    assert_eq!(outcome.failures.len(), 1, "{:?}", outcome.failures);
+    let (failed, why) = &outcome.failures[0];
+    assert_eq!(why, "step 7: non-finite circulation (the design or the time step is unphysical)");
+    assert!(outcome.history.iter().all(|e| &e.x != failed), "the failed point is in the history");
+    let best = &outcome.history[outcome.best.expect("a feasible design")];
+    assert!(best.violation <= CONSTRAINT_TOLERANCE);
+    assert!(
+        best.efficiency() > problem.baseline.efficiency + 0.1,
+        "{} vs {}",
+        best.efficiency(),
+        problem.baseline.efficiency
+    );
+}
+
+/// When the optimum lies where the simulation fails (twist amplitudes above 30° fail
+/// here; coarse Table 3 row 2's optimum is near 45°), SLSQP keeps stepping back from
+/// the failing points until its evaluation limit: no crash, every failure kept, none
+/// of them in the history, and the best feasible design so far reported.
+#[test]
+fn an_optimum_that_cannot_be_simulated_ends_at_the_best_feasible_design_so_far() {
+    let problem = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
+    let fails = |x: &[f64]| x[0].hypot(x[1]) > 30.0;
+    let evaluate = |x: &[f64], gradient: bool| {
+        if fails(x) {
+            return Err(SolveError::NonFinite { step: 7, what: "circulation" });
+        }
+        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
+    };
+    let outcome = optimize_with(&problem, &problem.start(), 30, &mut |_| {}, &|| false, &evaluate);
+    assert!(!outcome.failures.is_empty(), "SLSQP never reached the failing region: the test needs it");
+    assert!(outcome.failures.iter().all(|(x, _)| fails(x)), "a failure outside the failing region");
+    assert!(outcome.history.iter().all(|e| !fails(&e.x)), "a failed point in the history");
+    let best = outcome.best.expect("the start is feasible");
+    let feasible = outcome.history.iter().filter(|e| e.violation <= CONSTRAINT_TOLERANCE);
+    let top = feasible.map(|e| e.efficiency()).fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(outcome.history[best].efficiency(), top);
+    assert!(outcome.at_evaluation_limit(), "{}", outcome.status);
+}
+
+/// KS_i is constrained at every step of the averaging window, but its last when the
+/// window spans whole periods (KS there repeats the first step's, the morphing being
+/// periodic): the paper's window 10..=50 at 40 steps a period constrains steps
+/// 10..=49; a half-period window keeps its last step.
+#[test]
+fn the_deflection_constraint_covers_the_window() {
+    let paper = Problem::new(shipped("table3-row2.toml", &[])).expect("problem");
+    assert_eq!(paper.deflection_steps(), (10..50).collect::<Vec<_>>());
+    let half = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
+    let t = &half.params.time;
+    assert!(!(t.steps - t.average_from).is_multiple_of(t.steps_per_period), "the window must not be whole periods");
+    assert_eq!(half.deflection_steps(), (t.average_from..=t.steps).collect::<Vec<_>>());
+    // The two steps a whole window's ends share give the same KS (periodic morphing).
+    let mut twisted = paper.start();
+    twisted[0] = 30.0;
+    let e = paper.evaluate_value(&twisted).expect("runs");
+    let (first, last) = (&e.g.ks[0], &e.g.ks[e.g.ks.len() - 1]);
+    assert_eq!((first.0, last.0), (10, 50));
+    assert!((first.1 - last.1).abs() < 1e-12, "KS at steps 10 and 50: {} vs {}", first.1, last.1);
+    let none = Problem::with_settings(paper.params.clone(), Settings { deflection: false, ..Settings::default() })
+        .expect("problem");
+    assert!(none.deflection_steps().is_empty());
+}
+
+/// The shipped table rows have the paper's numbers of design variables: row 1 none,
+/// rows 2 and 3 one sinusoid (2), row 4 two (4), row 5 first bending and twisting as
+/// 7-knot splines (14), row 6 all four modes (28).
+#[test]
+fn shipped_rows_have_the_papers_design_variables() {
+    for table in [2, 3] {
+        assert!(Problem::new(shipped(&format!("table{table}-row1.toml"), &COARSE)).is_err(), "row 1 is the baseline");
+        for (row, count) in [(2, 2), (3, 2), (4, 4), (5, 14), (6, 28)] {
+            let problem = Problem::new(shipped(&format!("table{table}-row{row}.toml"), &COARSE)).expect("problem");
+            assert_eq!(problem.variables.len(), count, "table {table} row {row}");
+        }
+    }
+}
+
+/// A start outside the bounds starts inside them, and says which variable was out:
+/// a knot beyond its bound at the bound, a sinusoid's amplitude above its bound on
+/// the bound with its phase kept.
+#[test]
+fn a_start_outside_the_bounds_is_clamped_and_named() {
+    let problem = Problem::new(shipped(
+        "table3-row4.toml",
+        &[COARSE.as_slice(), &["morphing.twist1.amplitude_deg=60", "morphing.twist1.phase_deg=60"]].concat(),
+    ))
+    .expect("problem");
+    let raw: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
+    assert_eq!(problem.out_of_bounds(&raw), ["twist1.amplitude_deg = 60 is above its bound 45"]);
+    let d = problem.design_at(&problem.start());
+    assert!((d[0] - 45.0).abs() < 1e-9 && (d[1] - 60.0).abs() < 1e-9, "twist1 {} sin(wt + {})", d[0], d[1]);
+    assert!(problem.out_of_bounds(&problem.start()).is_empty());
+    let knots = Problem::new(shipped(
+        "table3-row5.toml",
+        &[COARSE.as_slice(), &["morphing.bend1.knots_chords=[0, 0.9, 0, 0, -0.2, 0, 0]"]].concat(),
+    ))
+    .expect("problem");
+    let raw: Vec<f64> = knots.variables.iter().map(|v| v.value).collect();
+    assert_eq!(knots.out_of_bounds(&raw), ["bend1.knots_chords[1] = 0.9 is outside its bounds [-0.7, 0.7]"]);
+    let k = knots.variables.iter().position(|v| v.name == "bend1.knots_chords[1]").expect("the knot");
+    assert_eq!(knots.start()[k], 0.7);
 }

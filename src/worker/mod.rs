@@ -431,6 +431,11 @@ impl Solver {
                 return;
             }
         };
+        let start: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
+        for w in problem.out_of_bounds(&start) {
+            let _ =
+                self.events.send(Event::Warning(format!("optimize: the start's {w}: started from within the bounds")));
+        }
         let events = self.events.clone();
         let wake = Arc::clone(&self.wake);
         let stop = Arc::clone(&self.stop);
@@ -451,6 +456,12 @@ impl Solver {
             },
             &|| stop.load(Ordering::Relaxed),
         );
+        if let Some((_, why)) = outcome.failures.first() {
+            let _ = self.events.send(Event::Warning(format!(
+                "optimize: {} design points could not be simulated and were stepped back from; the first: {why}",
+                outcome.failures.len()
+            )));
+        }
         let Some(best) = outcome.chosen().map(|i| &outcome.history[i]) else {
             let _ = self
                 .events

@@ -1,8 +1,9 @@
 //! Morphing optimization (paper Sec. V): maximise the propulsive efficiency η subject
 //! to mean C_L ≥ baseline C_L, mean C_T ≥ baseline C_T, KS_i ≤ 0 at every step of the
-//! averaging window but its last (KS at the first and the last step coincide for
-//! periodic morphing, and a duplicated active constraint troubles SLSQP), and the bounds
-//! of Table 1. The baseline is the same wing and motion without morphing.
+//! averaging window (but its last when the window is a whole number of periods: KS at
+//! its first and last step then coincide, the morphing being periodic, and a duplicated
+//! active constraint troubles SLSQP), and the bounds of Table 1. The baseline is the
+//! same wing and motion without morphing.
 //!
 //! The solver is NLopt's SLSQP (the closest to the paper's fmincon SQP), with a
 //! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1].
@@ -222,9 +223,62 @@ impl Problem {
         Ok(Self { params, variables, lower, upper, baseline, settings, design, slots })
     }
 
-    /// The start point (the case's own values), clamped into the bounds.
+    /// The start point (the case's own values), clamped into the bounds (see
+    /// [`Problem::out_of_bounds`] for what was clamped).
     pub fn start(&self) -> Vec<f64> {
-        self.variables.iter().enumerate().map(|(k, v)| v.value.clamp(self.lower[k], self.upper[k])).collect()
+        self.clamp(&self.variables.iter().map(|v| v.value).collect::<Vec<_>>())
+    }
+
+    /// `x` moved into the bounds: each variable into its own, a sinusoid's sine and
+    /// cosine parts scaled back onto their amplitude bound (the phase kept).
+    pub fn clamp(&self, x: &[f64]) -> Vec<f64> {
+        let mut y: Vec<f64> = x.iter().enumerate().map(|(k, v)| v.clamp(self.lower[k], self.upper[k])).collect();
+        for (k, slot) in self.slots.iter().enumerate() {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                let (a, bound) = (x[k].hypot(x[k + 1]), self.settings.bounds[self.design[amplitude].mode]);
+                if a > bound {
+                    y[k] = x[k] * bound / a;
+                    y[k + 1] = x[k + 1] * bound / a;
+                }
+            }
+        }
+        y
+    }
+
+    /// The free design variables whose values in `x` (the optimizer's variables,
+    /// before clamping) lie outside their bounds, in the case's terms: a plain
+    /// variable beyond its bounds, a sinusoid's amplitude above its bound. One line
+    /// each, naming the variable, its value and its bounds.
+    pub fn out_of_bounds(&self, x: &[f64]) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, slot) in self.slots.iter().enumerate() {
+            match *slot {
+                Slot::Plain(_) if x[k] < self.lower[k] || x[k] > self.upper[k] => out.push(format!(
+                    "{} = {} is outside its bounds [{}, {}]",
+                    self.variables[k].name, x[k], self.lower[k], self.upper[k]
+                )),
+                Slot::Harmonic { amplitude, sin: true, .. } => {
+                    let (a, bound) = (x[k].hypot(x[k + 1]), self.settings.bounds[self.design[amplitude].mode]);
+                    if a > bound * (1.0 + 1e-12) {
+                        out.push(format!("{} = {a} is above its bound {bound}", self.design[amplitude].name));
+                    }
+                }
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// The steps whose KS_i is constrained (empty without the deflection
+    /// constraint): the averaging window, but its last step when the window spans a
+    /// whole number of periods (KS there repeats the first step's).
+    pub fn deflection_steps(&self) -> Vec<usize> {
+        if !self.settings.deflection {
+            return Vec::new();
+        }
+        let t = &self.params.time;
+        let whole = t.steps_per_period > 0 && (t.steps - t.average_from).is_multiple_of(t.steps_per_period);
+        (t.average_from..=t.steps).take(t.steps - t.average_from + usize::from(!whole)).collect()
     }
 
     /// Every design variable's value (case units) at the optimizer's point `x`: the
@@ -299,11 +353,10 @@ impl Problem {
 
     /// How many constraints [`Problem::constraints`] returns.
     fn constraint_count(&self) -> usize {
-        let t = &self.params.time;
         let harmonic = self.slots.iter().filter(|s| matches!(s, Slot::Harmonic { sin: true, .. })).count();
         usize::from(self.settings.lift.is_some())
             + usize::from(self.settings.thrust.is_some())
-            + if self.settings.deflection { t.steps - t.average_from } else { 0 }
+            + self.deflection_steps().len()
             + harmonic
     }
 
@@ -326,10 +379,8 @@ impl Problem {
         if let Some(min) = self.settings.thrust {
             c.push(below(min.unwrap_or(self.baseline.ct), self.baseline.ct, &g.ct));
         }
-        if self.settings.deflection {
-            let last = g.ks.len().saturating_sub(1);
-            c.extend(g.ks[..last].iter().map(|(_, v, d)| (*v, d.clone())));
-        }
+        let steps = self.deflection_steps();
+        c.extend(g.ks.iter().filter(|(i, _, _)| steps.contains(i)).map(|(_, v, d)| (*v, d.clone())));
         for (k, slot) in self.slots.iter().enumerate() {
             if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
                 let b2 = self.settings.bounds[self.design[amplitude].mode].powi(2);
@@ -369,9 +420,18 @@ pub struct Outcome {
     pub best: Option<usize>,
     /// NLopt's verdict, in words.
     pub status: String,
+    /// Design points that could not be simulated (NaN to SLSQP, which steps back
+    /// from them), in order: the optimizer's point (case units) and why. They are not
+    /// in `history`.
+    pub failures: Vec<(Vec<f64>, String)>,
 }
 
 impl Outcome {
+    /// Whether it stopped at the evaluation limit.
+    pub fn at_evaluation_limit(&self) -> bool {
+        self.status == "MaxEvalReached"
+    }
+
     /// The design to report: the best feasible point, else the least-violating one
     /// (`None` only when nothing could be simulated).
     pub fn chosen(&self) -> Option<usize> {
@@ -400,6 +460,28 @@ pub fn optimize_until(
     on_eval: &mut dyn FnMut(&Evaluation),
     stop: &dyn Fn() -> bool,
 ) -> Outcome {
+    let evaluate = |x: &[f64], gradient: bool| {
+        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
+    };
+    optimize_with(problem, x0, max_evals, on_eval, stop, &evaluate)
+}
+
+/// How [`optimize_with`] evaluates a point (case units): with gradients (`true`) or
+/// values only.
+pub type Evaluator<'a> = dyn Fn(&[f64], bool) -> Result<Evaluation, SolveError> + 'a;
+
+/// [`optimize_until`] with the evaluations made by `evaluate` instead of
+/// [`Problem::evaluate`] and [`Problem::evaluate_value`]: to wrap them (a cache, a
+/// log, a region of the design space where the simulation is known to fail). A failed
+/// evaluation is NaN to SLSQP and is kept in [`Outcome::failures`].
+pub fn optimize_with(
+    problem: &Problem,
+    x0: &[f64],
+    max_evals: u32,
+    on_eval: &mut dyn FnMut(&Evaluation),
+    stop: &dyn Fn() -> bool,
+    evaluate: &Evaluator,
+) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
     let state = RefCell::new(State {
@@ -409,6 +491,7 @@ pub fn optimize_until(
         simulations: 0,
         gradients: 0,
         steps: Steps::default(),
+        failures: Vec::new(),
     });
     // Evaluate at the unscaled point, reusing an evaluation of the same point (and
     // adding the gradients to a trial point's values when they are asked for).
@@ -424,7 +507,7 @@ pub fn optimize_until(
         if stop() {
             return None;
         }
-        let result = if want_gradient { problem.evaluate(&x) } else { problem.evaluate_value(&x) };
+        let result = evaluate(&x, want_gradient);
         match (want_gradient, known) {
             (true, None) => st.steps.full_step(),
             (true, Some(_)) => st.steps.shorter_step_accepted(),
@@ -435,7 +518,13 @@ pub fn optimize_until(
         } else {
             st.simulations += 1;
         }
-        let e = result.ok()?;
+        let e = match result {
+            Ok(e) => e,
+            Err(why) => {
+                st.failures.push((x, why.to_string()));
+                return None;
+            }
+        };
         let i = match known {
             Some(i) => {
                 st.history[i] = e;
@@ -522,6 +611,7 @@ pub fn optimize_until(
         history: st.history,
         best: st.best,
         status,
+        failures: st.failures,
     }
 }
 
@@ -536,6 +626,8 @@ struct State<'a> {
     gradients: usize,
     /// SLSQP's accepted steps.
     steps: Steps,
+    /// Points that could not be simulated, and why.
+    failures: Vec<(Vec<f64>, String)>,
 }
 
 /// SLSQP's accepted steps, counted from the order of the evaluations NLopt 2.9's

@@ -190,20 +190,23 @@ pub fn diverging(v: f32) -> [f32; 3] {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 
-/// A colour scale's end as the legends write it: two or three significant digits in at most
-/// six characters, so a label never runs into the next bar (`{:.2}` gave "123.45").
+/// A colour scale's magnitude as the legends write it (they add the sign): two or
+/// three significant digits in at most six characters, so a label never runs into the
+/// next bar (`{:.2}` gave "123.45").
 pub fn scale_label(m: f32) -> String {
     let a = m.abs();
     if !a.is_finite() {
-        format!("{m}")
-    } else if a >= 999.5 || (a > 0.0 && a < 0.01) {
-        format!("{m:.1e}")
+        format!("{a}")
+    } else if a >= 999.5 || (a > 0.0 && a < 0.00995) {
+        format!("{a:.1e}")
     } else if a >= 99.95 {
-        format!("{m:.0}")
+        format!("{a:.0}")
     } else if a >= 9.995 {
-        format!("{m:.1}")
+        format!("{a:.1}")
+    } else if a >= 0.0995 {
+        format!("{a:.2}")
     } else {
-        format!("{m:.2}")
+        format!("{a:.3}")
     }
 }
 
@@ -336,17 +339,21 @@ mod tests {
         for (m, want) in [
             (51.29, "51.3"),
             (4.383, "4.38"),
-            (0.05, "0.05"),
+            (0.5, "0.50"),
+            (0.0137, "0.014"),
+            (0.00999, "0.010"),
+            (-51.29, "51.3"),
             (123.45, "123"),
             (99.97, "100"),
             (9.996, "10.0"),
             (1234.0, "1.2e3"),
             (0.004, "4.0e-3"),
-            (0.0, "0.00"),
+            (0.0, "0.000"),
         ] {
             assert_eq!(scale_label(m), want, "scale {m}");
         }
-        for k in -40..40 {
+        // From 1e-9 to 1e6, every eighth of a decade.
+        for k in -72..48 {
             let m = 1.37f32 * 10f32.powf(k as f32 / 8.0);
             assert!(scale_label(m).len() <= 6, "{m}: {}", scale_label(m));
         }

@@ -277,9 +277,15 @@ pub fn optimize_case(
     let feasible = outcome.best.is_some();
     if let Some((_, why)) = outcome.failures.first() {
         warnings.push(format!(
-            "{} of {} design points could not be simulated (NaN to SLSQP, which stepped back from them); the first: {why}",
-            outcome.failures.len(),
-            outcome.failures.len() + outcome.history.len()
+            "{} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
+            outcome.failures.len()
+        ));
+    }
+    if outcome.status.starts_with("stopped: ") {
+        warnings.push(format!(
+            "NLopt ended early ({}); the best {} design so far is written",
+            outcome.status.trim_start_matches("stopped: "),
+            if feasible { "feasible" } else { "(least-violating)" },
         ));
     }
     if outcome.at_evaluation_limit() {
@@ -661,7 +667,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             eprintln!("{}: {}", path.display(), title);
             let o = optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir)?;
             for w in &o.warnings {
-                eprintln!("row {r}: note: {w}");
+                eprintln!("row {r}: warning: {w}");
             }
             optima.push(o.optimum.clone());
             StudyRow {

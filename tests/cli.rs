@@ -347,6 +347,8 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
     assert!(close(rows[0][amp], 30.0), "started at amplitude {}", rows[0][amp]);
     // The design written is the best feasible one evaluated.
     let best = rows.iter().filter(|r| r[viol] <= 1e-6).map(|r| r[eta]).fold(f64::NEG_INFINITY, f64::max);
+    let last = &rows[rows.len() - 1];
+    assert!(last[viol] > 1e-6 && last[eta] > best, "the last point must be infeasible and better for this check");
     assert!(s["feasible"].as_bool().expect("bool") && close(s["efficiency"].as_f64().expect("number"), best));
     // Warm-started from it: the first design point is its optimum.
     let optimum = dir.path().join("limit/optimum.toml");

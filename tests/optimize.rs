@@ -187,9 +187,11 @@ fn trial_points_are_plain_simulations() {
 fn a_design_that_cannot_be_simulated_is_stepped_back_from() {
     let problem = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
     let calls = std::cell::Cell::new(0);
+    let failed_with_gradient = std::cell::Cell::new(false);
     let evaluate = |x: &[f64], gradient: bool| {
         calls.set(calls.get() + 1);
         if calls.get() == 2 {
+            failed_with_gradient.set(gradient);
             return Err(SolveError::NonFinite { step: 7, what: "circulation" });
         }
         if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
@@ -201,12 +203,18 @@ fn a_design_that_cannot_be_simulated_is_stepped_back_from() {
     assert!(outcome.history.iter().all(|e| &e.x != failed), "the failed point is in the history");
     let best = &outcome.history[outcome.best.expect("a feasible design")];
     assert!(best.violation <= CONSTRAINT_TOLERANCE);
+    let undisturbed = optimize(&problem, &problem.start(), 40, &mut |_| {});
+    let reference = undisturbed.history[undisturbed.best.expect("a feasible design")].efficiency();
+    // Both end by NLopt's ftol_rel (1e-7) at the same optimum (measured: 0.41291762
+    // against 0.41291766); 1e-5 leaves room for a different path's last step, and is
+    // far below the gain over the baseline (about 0.11).
     assert!(
-        best.efficiency() > problem.baseline.efficiency + 0.1,
-        "{} vs {}",
-        best.efficiency(),
-        problem.baseline.efficiency
+        (best.efficiency() - reference).abs() < 1e-5 * reference,
+        "{} against {reference} without the failure",
+        best.efficiency()
     );
+    assert!(reference > problem.baseline.efficiency + 0.1, "{reference} vs {}", problem.baseline.efficiency);
+    assert!(failed_with_gradient.get(), "the failed evaluation was not SLSQP's first full step");
 }
 
 /// When the optimum lies where the simulation fails (twist amplitudes above 30° fail
@@ -250,9 +258,12 @@ fn the_deflection_constraint_covers_the_window() {
     let mut twisted = paper.start();
     twisted[0] = 30.0;
     let e = paper.evaluate_value(&twisted).expect("runs");
-    let (first, last) = (&e.g.ks[0], &e.g.ks[e.g.ks.len() - 1]);
+    let (first, middle, last) = (&e.g.ks[0], &e.g.ks[e.g.ks.len() / 2], &e.g.ks[e.g.ks.len() - 1]);
     assert_eq!((first.0, last.0), (10, 50));
+    // The same body-frame shape at t and t + T, up to the roundoff of the schedule's
+    // sin(ωt) one period apart (about 1e-15 relative; KS in chords is of order 0.1).
     assert!((first.1 - last.1).abs() < 1e-12, "KS at steps 10 and 50: {} vs {}", first.1, last.1);
+    assert!((first.1 - middle.1).abs() > 1e-3, "KS does not vary over the window: the check above proves nothing");
     let none = Problem::with_settings(paper.params.clone(), Settings { deflection: false, ..Settings::default() })
         .expect("problem");
     assert!(none.deflection_steps().is_empty());
@@ -287,6 +298,15 @@ fn a_start_outside_the_bounds_is_clamped_and_named() {
     let d = problem.design_at(&problem.start());
     assert!((d[0] - 45.0).abs() < 1e-9 && (d[1] - 60.0).abs() < 1e-9, "twist1 {} sin(wt + {})", d[0], d[1]);
     assert!(problem.out_of_bounds(&problem.start()).is_empty());
+    // The amplitude comes back from its sine and cosine parts with roundoff
+    // (hypot(50 cos 10°, 50 sin 10°) need not be 50); the message shows 50.
+    let other = Problem::new(shipped(
+        "table3-row2.toml",
+        &[COARSE.as_slice(), &["morphing.twist1.amplitude_deg=50", "morphing.twist1.phase_deg=10"]].concat(),
+    ))
+    .expect("problem");
+    let raw: Vec<f64> = other.variables.iter().map(|v| v.value).collect();
+    assert_eq!(other.out_of_bounds(&raw), ["twist1.amplitude_deg = 50 is above its bound 45"]);
     let knots = Problem::new(shipped(
         "table3-row5.toml",
         &[COARSE.as_slice(), &["morphing.bend1.knots_chords=[0, 0.9, 0, 0, -0.2, 0, 0]"]].concat(),

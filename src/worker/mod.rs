@@ -458,7 +458,7 @@ impl Solver {
         );
         if let Some((_, why)) = outcome.failures.first() {
             let _ = self.events.send(Event::Warning(format!(
-                "optimize: {} design points could not be simulated and were stepped back from; the first: {why}",
+                "optimize: {} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
                 outcome.failures.len()
             )));
         }

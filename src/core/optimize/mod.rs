@@ -255,12 +255,17 @@ impl Problem {
             match *slot {
                 Slot::Plain(_) if x[k] < self.lower[k] || x[k] > self.upper[k] => out.push(format!(
                     "{} = {} is outside its bounds [{}, {}]",
-                    self.variables[k].name, x[k], self.lower[k], self.upper[k]
+                    self.variables[k].name,
+                    shown(x[k]),
+                    self.lower[k],
+                    self.upper[k]
                 )),
                 Slot::Harmonic { amplitude, sin: true, .. } => {
+                    // The amplitude comes back from its sine and cosine parts: 1e-12
+                    // relative absorbs that roundoff (40° at 60° gives 40.000000000000004).
                     let (a, bound) = (x[k].hypot(x[k + 1]), self.settings.bounds[self.design[amplitude].mode]);
                     if a > bound * (1.0 + 1e-12) {
-                        out.push(format!("{} = {a} is above its bound {bound}", self.design[amplitude].name));
+                        out.push(format!("{} = {} is above its bound {bound}", self.design[amplitude].name, shown(a)));
                     }
                 }
                 _ => {}
@@ -278,7 +283,7 @@ impl Problem {
         }
         let t = &self.params.time;
         let whole = t.steps_per_period > 0 && (t.steps - t.average_from).is_multiple_of(t.steps_per_period);
-        (t.average_from..=t.steps).take(t.steps - t.average_from + usize::from(!whole)).collect()
+        (t.average_from..if whole { t.steps } else { t.steps + 1 }).collect()
     }
 
     /// Every design variable's value (case units) at the optimizer's point `x`: the
@@ -394,6 +399,14 @@ impl Problem {
         }
         c
     }
+}
+
+/// A value for a message: nine decimals at most, trailing zeros dropped (an amplitude
+/// rebuilt from its sine and cosine parts reads 40, not 39.99999999999999).
+fn shown(v: f64) -> String {
+    let s = format!("{v:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
 }
 
 /// The size a limit or an objective is measured against: `|v|`, else `|fallback|`

@@ -545,6 +545,8 @@ impl eframe::App for App {
                     self.st.gradient_pending = false;
                     self.st.optimizing = None;
                 }
+                // The job goes on: the window stays busy.
+                Event::Notice(message) => self.st.error = Some(message),
                 Event::Gradient { generation, gradients, seconds } => {
                     self.st.gradient_pending = false;
                     self.st.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());

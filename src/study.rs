@@ -159,6 +159,8 @@ pub struct StartResult {
     pub gradient_runs: usize,
     /// Plain simulations.
     pub plain_simulations: usize,
+    /// Evaluations that could not be simulated (NaN to SLSQP).
+    pub failed_evaluations: usize,
     /// Seconds.
     pub seconds: f64,
     /// NLopt's verdict.
@@ -251,6 +253,7 @@ pub fn optimize_case(
                 iterations: o.iterations,
                 gradient_runs: o.gradients,
                 plain_simulations: o.simulations,
+                failed_evaluations: o.failures.len(),
                 seconds: *secs,
                 status: if o.history.is_empty() { "cannot be simulated".into() } else { o.status.clone() },
             }
@@ -343,7 +346,11 @@ pub fn optimize_case(
     // costs a warning, not the optimization's results.
     let figures = || -> Result<()> { optimum_figures(&case.resolve()?, &optimum.resolve()?, dir) };
     if let Err(e) = figures() {
-        warnings.push(format!("the figures could not be drawn: {e:#}"));
+        // No mix of this run's figures and an earlier run's in a reused folder.
+        for f in FIGURES {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        warnings.push(format!("the figures could not be drawn (none is left in the folder): {e:#}"));
     }
     let summary = serde_json::json!({
         "case": path.display().to_string(),
@@ -378,6 +385,9 @@ pub fn optimize_case(
         warnings,
     })
 }
+
+/// The files [`optimum_figures`] writes.
+const FIGURES: [&str; 4] = ["schedules.png", "loads.png", "normal_force.png", "shape.png"];
 
 /// The optimum's figures: `schedules.png`, each scheduled mode's coordinate against
 /// the flapping angle over the averaged cycle (the phase plots of Figs 13, 15, 16), and

@@ -308,8 +308,9 @@ fn optimize_from_several_starts_keeps_the_best() {
 /// What `optimize` tells the user, on stderr and in `summary.json`'s `warnings`: a
 /// start outside the bounds (started on the bound, its phase kept), the evaluation
 /// limit reached (the best feasible design so far written), a problem with no
-/// feasible design (the least-violating one written); and `--warm-start` starts from
-/// an earlier optimum.
+/// feasible design (the least-violating one written), a figure that cannot be written
+/// (the summary still written, no figure left); and `--warm-start` starts from an
+/// earlier optimum.
 #[test]
 fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -361,6 +362,21 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
     assert_eq!(s["feasible"], false);
     let least = rows.iter().map(|r| r[viol]).fold(f64::INFINITY, f64::min);
     assert!(close(s["max_violation"].as_f64().expect("number"), least));
+    // A figure that cannot be written (a folder stands where loads.png goes) is a
+    // warning: the summary is still written, and no figure is left, this run's or
+    // the stale one of an earlier run.
+    let figures = dir.path().join("figures");
+    std::fs::create_dir_all(figures.join("loads.png")).expect("a folder in the way");
+    std::fs::write(figures.join("normal_force.png"), b"an earlier run's").expect("a stale figure");
+    let (stderr, s, _, _) = run("figures", &["--max-iter", "2"]);
+    assert!(stderr.contains("warning: the figures could not be drawn"), "{stderr}");
+    assert!(
+        s["warnings"].as_array().expect("warnings").iter().any(|w| w.as_str().is_some_and(|w| w.contains("figures")))
+    );
+    for f in ["normal_force.png", "shape.png", "schedules.png"] {
+        assert!(!figures.join(f).exists(), "{f} left behind");
+    }
+    assert!(figures.join("optimum.toml").exists());
     // A warm start that does not exist: one line naming it.
     let o = flapwing(&["optimize", &row, "--warm-start", "no-such-optimum.toml"], dir.path());
     let stderr = String::from_utf8_lossy(&o.stderr);

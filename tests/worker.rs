@@ -178,6 +178,24 @@ fn optimize_reports_each_simulation_then_runs_the_optimum() {
     assert!((direct.efficiency - efficiency).abs() < 1e-12);
 }
 
+/// A start outside the bounds is a notice, not a warning: the optimization goes on
+/// (a warning ends the job in the window, which would stop looking busy), from the
+/// bound, to its optimum.
+#[test]
+fn a_start_outside_the_bounds_is_a_notice_and_the_optimization_goes_on() {
+    let mut case = twisted(0.75);
+    case.morphing.twist1.amplitude_deg = Some(60.0);
+    let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
+    worker.send(Command::Optimize(3)).expect("send");
+    let seen = events_until(&worker, |e| matches!(e, Event::Optimized { .. }));
+    let notice = seen
+        .iter()
+        .position(|e| matches!(e, Event::Notice(m) if m.contains("twist1.amplitude_deg = 60 is above its bound 45")));
+    let first_step = seen.iter().position(|e| matches!(e, Event::OptimizerStep { .. }));
+    assert!(notice.is_some() && notice < first_step, "{seen:?}");
+    assert!(!seen.iter().any(|e| matches!(e, Event::Warning(_))), "{seen:?}");
+}
+
 #[test]
 fn stop_ends_an_optimization_early_and_keeps_its_best() {
     let worker = Worker::spawn(twisted(0.75), Arc::new(|| {})).expect("spawn");

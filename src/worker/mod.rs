@@ -83,8 +83,12 @@ pub enum Event {
         /// NLopt's verdict.
         status: String,
     },
-    /// Something the user should read that did not stop a run.
+    /// Something the user should read that did not stop a run; it ends the job it
+    /// came from (a gradient or an optimization that could not go on).
     Warning(String),
+    /// Something the user should read about a job that goes on (an optimization's
+    /// start clamped into its bounds, its points that could not be simulated).
+    Notice(String),
     /// A run of design `generation` completed every step.
     Finished {
         /// The design's number.
@@ -434,7 +438,7 @@ impl Solver {
         let start: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
         for w in problem.out_of_bounds(&start) {
             let _ =
-                self.events.send(Event::Warning(format!("optimize: the start's {w}: started from within the bounds")));
+                self.events.send(Event::Notice(format!("optimize: the start's {w}: started from within the bounds")));
         }
         let events = self.events.clone();
         let wake = Arc::clone(&self.wake);
@@ -457,7 +461,7 @@ impl Solver {
             &|| stop.load(Ordering::Relaxed),
         );
         if let Some((_, why)) = outcome.failures.first() {
-            let _ = self.events.send(Event::Warning(format!(
+            let _ = self.events.send(Event::Notice(format!(
                 "optimize: {} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
                 outcome.failures.len()
             )));

@@ -609,6 +609,8 @@ pub struct StudyRow {
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
+    /// Why the row failed (its numbers are then NaN); `None` when it ran.
+    pub error: Option<String>,
 }
 
 /// The shipped cases of Tables 2 and 3, rows 1–6.
@@ -650,59 +652,96 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
         let mut case = Case::from_toml_str(text, &path.display().to_string(), &[])?;
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
         let row_dir = dir.join(format!("row{r}"));
-        let row = if r == 1 {
-            let started = Instant::now();
-            let mut sim = Simulation::new(case.resolve()?);
-            let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
-            StudyRow {
-                row: r,
-                title,
-                variables: 0,
-                paper: paper[0],
-                baseline: m.efficiency,
-                efficiency: m.efficiency,
-                cl: m.cl,
-                ct: m.ct,
-                cp: m.cp,
-                feasible: true,
-                iterations: 0,
-                gradients: 0,
-                simulations: 1,
-                seconds: started.elapsed().as_secs_f64(),
-            }
+        let started = Instant::now();
+        let result = if r == 1 {
+            (|| -> Result<StudyRow> {
+                let mut sim = Simulation::new(case.resolve()?);
+                let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
+                Ok(StudyRow {
+                    row: r,
+                    title,
+                    variables: 0,
+                    paper: paper[0],
+                    baseline: m.efficiency,
+                    efficiency: m.efficiency,
+                    cl: m.cl,
+                    ct: m.ct,
+                    cp: m.cp,
+                    feasible: true,
+                    iterations: 0,
+                    gradients: 0,
+                    simulations: 1,
+                    seconds: started.elapsed().as_secs_f64(),
+                    error: None,
+                })
+            })()
         } else {
             for o in &optima {
                 carry_schedules(o, &mut case);
             }
             eprintln!("{}: {}", path.display(), title);
-            let o = optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir)?;
-            for w in &o.warnings {
-                eprintln!("row {r}: warning: {w}");
-            }
-            optima.push(o.optimum.clone());
+            optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir).map(|o| {
+                for w in &o.warnings {
+                    eprintln!("row {r}: warning: {w}");
+                }
+                optima.push(o.optimum.clone());
+                StudyRow {
+                    row: r,
+                    title,
+                    variables: o.free,
+                    paper: paper[r - 1],
+                    baseline: o.baseline[0],
+                    efficiency: o.efficiency,
+                    cl: o.cl,
+                    ct: o.ct,
+                    cp: o.cp,
+                    feasible: o.feasible,
+                    iterations: o.iterations,
+                    gradients: o.gradients,
+                    simulations: o.simulations,
+                    seconds: o.seconds,
+                    error: None,
+                }
+            })
+        };
+        // A row that fails is marked so in the table, and the later rows still run
+        // (from the optima there are); the study then ends with an error naming it.
+        let row = result.unwrap_or_else(|e| {
+            eprintln!("row {r}: error: {e:#}");
             StudyRow {
                 row: r,
-                title,
-                variables: o.free,
+                title: case.title.clone().unwrap_or_else(|| format!("row {r}")),
+                variables: 0,
                 paper: paper[r - 1],
-                baseline: o.baseline[0],
-                efficiency: o.efficiency,
-                cl: o.cl,
-                ct: o.ct,
-                cp: o.cp,
-                feasible: o.feasible,
-                iterations: o.iterations,
-                gradients: o.gradients,
-                simulations: o.simulations,
-                seconds: o.seconds,
+                baseline: f64::NAN,
+                efficiency: f64::NAN,
+                cl: f64::NAN,
+                ct: f64::NAN,
+                cp: f64::NAN,
+                feasible: false,
+                iterations: 0,
+                gradients: 0,
+                simulations: 0,
+                seconds: started.elapsed().as_secs_f64(),
+                error: Some(format!("{e:#}")),
             }
-        };
-        eprintln!(
-            "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} plain simulations, {:.1} s",
-            row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
-        );
+        });
+        if row.error.is_none() {
+            eprintln!(
+                "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} plain simulations, {:.1} s",
+                row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
+            );
+        }
         done.push(row);
         write_table(table, &done, dir)?;
+    }
+    let failed: Vec<String> = done.iter().filter(|r| r.error.is_some()).map(|r| r.row.to_string()).collect();
+    if !failed.is_empty() {
+        bail!(
+            "study table{table}: row {} failed (see above); {} has every row, the failed marked so",
+            failed.join(", "),
+            dir.join("table.md").display()
+        );
     }
     Ok(done)
 }
@@ -728,6 +767,7 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
         "plain_simulations",
         "seconds",
         "title",
+        "error",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
@@ -753,6 +793,7 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
             r.simulations.to_string(),
             format!("{:.1}", r.seconds),
             r.title.clone(),
+            r.error.clone().unwrap_or_default(),
         ])?;
         md.push_str(&format!(
             "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",
@@ -766,12 +807,23 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
             r.cl,
             r.ct,
             r.cp,
-            if r.feasible { "yes" } else { "NO" },
+            if r.error.is_some() {
+                "FAILED"
+            } else if r.feasible {
+                "yes"
+            } else {
+                "NO"
+            },
             r.iterations,
             r.gradients,
             r.simulations,
             r.seconds
         ));
+    }
+    for r in rows {
+        if let Some(e) = &r.error {
+            md.push_str(&format!("\nRow {} failed: {e}\n", r.row));
+        }
     }
     output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)
         .with_context(|| format!("{}: cannot write", dir.join("table.csv").display()))?;

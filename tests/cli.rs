@@ -265,6 +265,37 @@ fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("table2 or table3"));
 }
 
+/// A row that fails (here its folder cannot be made: a file stands in the way) is
+/// marked failed in the table with its reason, the later rows still run, and the
+/// study ends with an error naming the row.
+#[test]
+fn a_failed_study_row_is_marked_and_the_others_run() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("study");
+    std::fs::create_dir_all(&out).expect("out");
+    std::fs::write(out.join("row2"), b"in the way").expect("a file where row2/ goes");
+    let o = flapwing(
+        &["study", "table3", "--rows", "1,2,4", "--max-iter", "2", "--out", out.to_str().expect("utf-8")],
+        dir.path(),
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("row 2: error:") && stderr.contains("study table3: row 2 failed"), "{stderr}");
+    let table = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
+    let mut r = csv::Reader::from_reader(table.as_bytes());
+    let header = r.headers().expect("header").clone();
+    let col = |name: &str| header.iter().position(|h| h == name).expect("column");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.expect("record")).collect();
+    assert_eq!(rows.len(), 3, "{table}");
+    assert!(rows[1][col("error")].contains("cannot create") && &rows[1][col("efficiency")] == "NaN", "{table}");
+    for k in [0, 2] {
+        let eta: f64 = rows[k][col("efficiency")].parse().expect("number");
+        assert!(eta.is_finite() && rows[k][col("error")].is_empty(), "{table}");
+    }
+    let md = std::fs::read_to_string(out.join("table.md")).expect("table.md");
+    assert!(md.contains("| FAILED |") && md.contains("Row 2 failed:"), "{md}");
+}
+
 /// `optimize --starts 3`: the case's start and two random ones, each optimized; the
 /// kept design is the best feasible of the three, `starts.csv` lists all three, and
 /// the same seed draws the same starts (the runs are deterministic).

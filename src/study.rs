@@ -284,18 +284,14 @@ pub fn optimize_case(
             outcome.failures.len()
         ));
     }
-    if outcome.status.starts_with("stopped: ") {
-        warnings.push(format!(
-            "NLopt ended early ({}); the best {} design so far is written",
-            outcome.status.trim_start_matches("stopped: "),
-            if feasible { "feasible" } else { "(least-violating)" },
-        ));
+    let kind = if feasible { "feasible" } else { "(least-violating)" };
+    if let Some(why) = outcome.status.strip_prefix("stopped: ") {
+        warnings.push(format!("NLopt ended early ({why}); the best {kind} design so far is written"));
     }
     if outcome.at_evaluation_limit() {
         warnings.push(format!(
-            "stopped at the evaluation limit ({max_iter}) before NLopt's tolerances were met; the best {} design so far \
-             is written (go on from it with --warm-start {})",
-            if feasible { "feasible" } else { "(least-violating)" },
+            "stopped at the evaluation limit ({max_iter}) before NLopt's tolerances were met; the best {kind} design so \
+             far is written (go on from it with --warm-start {})",
             dir.join("optimum.toml").display()
         ));
     }
@@ -659,7 +655,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
                 let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
                 Ok(StudyRow {
                     row: r,
-                    title,
+                    title: title.clone(),
                     variables: 0,
                     paper: paper[0],
                     baseline: m.efficiency,
@@ -687,7 +683,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
                 optima.push(o.optimum.clone());
                 StudyRow {
                     row: r,
-                    title,
+                    title: title.clone(),
                     variables: o.free,
                     paper: paper[r - 1],
                     baseline: o.baseline[0],
@@ -710,7 +706,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             eprintln!("row {r}: error: {e:#}");
             StudyRow {
                 row: r,
-                title: case.title.clone().unwrap_or_else(|| format!("row {r}")),
+                title,
                 variables: 0,
                 paper: paper[r - 1],
                 baseline: f64::NAN,

@@ -194,7 +194,7 @@ fn a_design_that_cannot_be_simulated_is_stepped_back_from() {
             failed_with_gradient.set(gradient);
             return Err(SolveError::NonFinite { step: 7, what: "circulation" });
         }
-        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
+        problem.evaluate_as(x, gradient)
     };
     let outcome = optimize_with(&problem, &problem.start(), 40, &mut |_| {}, &|| false, &evaluate);
     assert_eq!(outcome.failures.len(), 1, "{:?}", outcome.failures);
@@ -229,7 +229,7 @@ fn an_optimum_that_cannot_be_simulated_ends_at_the_best_feasible_design_so_far()
         if fails(x) {
             return Err(SolveError::NonFinite { step: 7, what: "circulation" });
         }
-        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
+        problem.evaluate_as(x, gradient)
     };
     let outcome = optimize_with(&problem, &problem.start(), 30, &mut |_| {}, &|| false, &evaluate);
     assert!(!outcome.failures.is_empty(), "SLSQP never reached the failing region: the test needs it");

@@ -223,6 +223,11 @@ impl Problem {
         Ok(Self { params, variables, lower, upper, baseline, settings, design, slots })
     }
 
+    /// The bound on design variable `j` (a sinusoid's amplitude, a knot): its mode's.
+    fn bound_of(&self, j: usize) -> f64 {
+        self.settings.bounds[self.design[j].mode]
+    }
+
     /// The start point (the case's own values), clamped into the bounds (see
     /// [`Problem::out_of_bounds`] for what was clamped).
     pub fn start(&self) -> Vec<f64> {
@@ -235,7 +240,7 @@ impl Problem {
         let mut y: Vec<f64> = x.iter().enumerate().map(|(k, v)| v.clamp(self.lower[k], self.upper[k])).collect();
         for (k, slot) in self.slots.iter().enumerate() {
             if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
-                let (a, bound) = (x[k].hypot(x[k + 1]), self.settings.bounds[self.design[amplitude].mode]);
+                let (a, bound) = (x[k].hypot(x[k + 1]), self.bound_of(amplitude));
                 if a > bound {
                     y[k] = x[k] * bound / a;
                     y[k + 1] = x[k + 1] * bound / a;
@@ -263,7 +268,7 @@ impl Problem {
                 Slot::Harmonic { amplitude, sin: true, .. } => {
                     // The amplitude comes back from its sine and cosine parts: 1e-12
                     // relative absorbs that roundoff (40° at 60° gives 40.000000000000004).
-                    let (a, bound) = (x[k].hypot(x[k + 1]), self.settings.bounds[self.design[amplitude].mode]);
+                    let (a, bound) = (x[k].hypot(x[k + 1]), self.bound_of(amplitude));
                     if a > bound * (1.0 + 1e-12) {
                         out.push(format!("{} = {} is above its bound {bound}", self.design[amplitude].name, shown(a)));
                     }
@@ -298,7 +303,7 @@ impl Problem {
                 Slot::Plain(j) => d[j] = x[k],
                 Slot::Harmonic { amplitude, phase, sin: true } => {
                     let (a, b) = (x[k], x[k + 1]);
-                    let floor = 1e-6 * self.settings.bounds[self.design[amplitude].mode];
+                    let floor = 1e-6 * self.bound_of(amplitude);
                     d[amplitude] = a.hypot(b).max(floor);
                     d[phase] = if a == 0.0 && b == 0.0 { self.design[phase].value } else { b.atan2(a).to_degrees() };
                 }
@@ -315,6 +320,12 @@ impl Problem {
         self.params.map_morphing(|mode, index, &old| {
             vars.iter().position(|v| v.mode == mode && v.index == index).map_or(old, |k| d[k] * vars[k].scale)
         })
+    }
+
+    /// [`Problem::evaluate`] with `gradient`, else [`Problem::evaluate_value`]: what
+    /// [`optimize_until`] asks of each point.
+    pub fn evaluate_as(&self, x: &[f64], gradient: bool) -> Result<Evaluation, SolveError> {
+        if gradient { self.evaluate(x) } else { self.evaluate_value(x) }
     }
 
     /// Simulate at `x` without gradients (one plain simulation).
@@ -388,7 +399,7 @@ impl Problem {
         c.extend(g.ks.iter().filter(|(i, _, _)| steps.contains(i)).map(|(_, v, d)| (*v, d.clone())));
         for (k, slot) in self.slots.iter().enumerate() {
             if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
-                let b2 = self.settings.bounds[self.design[amplitude].mode].powi(2);
+                let b2 = self.bound_of(amplitude).powi(2);
                 let mut d = vec![0.0; if g.cl.1.is_empty() { 0 } else { x.len() }];
                 if !d.is_empty() {
                     d[k] = 2.0 * x[k] / b2;
@@ -433,9 +444,9 @@ pub struct Outcome {
     pub best: Option<usize>,
     /// NLopt's verdict, in words.
     pub status: String,
-    /// Design points that could not be simulated (NaN to SLSQP, which steps back
-    /// from them), in order: the optimizer's point (case units) and why. They are not
-    /// in `history`.
+    /// Evaluations that could not be simulated (NaN to SLSQP, which steps back from
+    /// such points), in order: the optimizer's point (case units) and why. Not in
+    /// `history`, unless the point's plain simulation ran and its gradient run failed.
     pub failures: Vec<(Vec<f64>, String)>,
 }
 
@@ -473,10 +484,7 @@ pub fn optimize_until(
     on_eval: &mut dyn FnMut(&Evaluation),
     stop: &dyn Fn() -> bool,
 ) -> Outcome {
-    let evaluate = |x: &[f64], gradient: bool| {
-        if gradient { problem.evaluate(x) } else { problem.evaluate_value(x) }
-    };
-    optimize_with(problem, x0, max_evals, on_eval, stop, &evaluate)
+    optimize_with(problem, x0, max_evals, on_eval, stop, &|x, gradient| problem.evaluate_as(x, gradient))
 }
 
 /// How [`optimize_with`] evaluates a point (case units): with gradients (`true`) or

@@ -38,7 +38,7 @@ pub struct Optimized {
     pub simulations: usize,
     /// Seconds.
     pub seconds: f64,
-    /// NLopt's verdict.
+    /// SLSQP's verdict.
     pub status: String,
     /// Each start's result (the chosen one's counts are the fields above; `seconds`
     /// is all of them together).
@@ -163,7 +163,7 @@ pub struct StartResult {
     pub failed_evaluations: usize,
     /// Seconds.
     pub seconds: f64,
-    /// NLopt's verdict.
+    /// SLSQP's verdict.
     pub status: String,
 }
 
@@ -286,11 +286,11 @@ pub fn optimize_case(
     }
     let kind = if feasible { "feasible" } else { "(least-violating)" };
     if let Some(why) = outcome.status.strip_prefix("stopped: ") {
-        warnings.push(format!("NLopt ended early ({why}); the best {kind} design so far is written"));
+        warnings.push(format!("SLSQP ended early ({why}); the best {kind} design so far is written"));
     }
     if outcome.at_evaluation_limit() {
         warnings.push(format!(
-            "stopped at the evaluation limit ({max_iter}) before NLopt's tolerances were met; the best {kind} design so \
+            "stopped at the evaluation limit ({max_iter}) before SLSQP's tolerances were met; the best {kind} design so \
              far is written (go on from it with --warm-start {})",
             dir.join("optimum.toml").display()
         ));

@@ -80,7 +80,7 @@ pub enum Event {
         baseline: f64,
         /// Whether it satisfies every constraint.
         feasible: bool,
-        /// NLopt's verdict.
+        /// SLSQP's verdict.
         status: String,
     },
     /// Something the user should read that did not stop a run; it ends the job it

@@ -5,9 +5,12 @@
 //! active constraint troubles SLSQP), and the bounds of Table 1. The baseline is the
 //! same wing and motion without morphing.
 //!
-//! The solver is NLopt's SLSQP (the closest to the paper's fmincon SQP), with a
-//! non-zero constraint tolerance; variables are scaled by their bounds to [−1, 1].
-//! NLopt's SLSQP asks for gradients at the start and at the first trial point of each
+//! The solver is SLSQP (the closest to the paper's fmincon SQP): the `slsqp` crate,
+//! a pure-Rust translation of NLopt's SLSQP, with NLopt's convergence test applied
+//! here with a non-zero constraint tolerance (the crate's is fixed at zero, and a
+//! test at strictly feasible points alone never fires on an active constraint; see
+//! `Convergence`); variables are scaled by their bounds to [−1, 1].
+//! SLSQP asks for gradients at the start and at the first trial point of each
 //! line search (the full step); after a backtrack the shorter trial points come
 //! without, so they get a plain simulation, and the one accepted gets its gradients
 //! then (the direct method, see [`super::sensitivity`]). Each evaluation is cached for
@@ -442,7 +445,8 @@ pub struct Outcome {
     pub gradients: usize,
     /// Index into `history` of the best feasible point (highest η with violation ≤ tol).
     pub best: Option<usize>,
-    /// NLopt's verdict, in words.
+    /// SLSQP's verdict, in NLopt's words (`FtolReached`, `MaxEvalReached`,
+    /// `stopped: RoundoffLimited`, …).
     pub status: String,
     /// Evaluations that could not be simulated (NaN to SLSQP, which steps back from
     /// such points), in order: the optimizer's point (case units) and why. Not in
@@ -505,6 +509,15 @@ pub fn optimize_with(
 ) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
+    let bounds: Vec<(f64, f64)> = (0..n).map(|k| (problem.lower[k] / scale[k], problem.upper[k] / scale[k])).collect();
+    let y0: Vec<f64> = (0..n.min(x0.len())).map(|k| x0[k] / scale[k]).collect();
+    if let Err(why) = check_setup(&bounds, &y0) {
+        return Outcome::unstarted(format!("stopped: InvalidArgs ({why})"));
+    }
+    // −η/|η_baseline|: of order one, as the scaled variables and constraints are
+    // (with −η alone, k = 0.1's η ≈ 0.2 made the identity start of SLSQP's Hessian
+    // too stiff: Table 2 row 5 took 30 iterations against 19).
+    let per = 1.0 / magnitude(problem.baseline.efficiency, 1.0);
     let state = RefCell::new(State {
         history: Vec::new(),
         best: None,
@@ -513,11 +526,15 @@ pub fn optimize_with(
         gradients: 0,
         steps: Steps::default(),
         failures: Vec::new(),
+        last_full_step: None,
+        test: Convergence::new(per),
+        constraints: None,
     });
     // Evaluate at the unscaled point, reusing an evaluation of the same point (and
     // adding the gradients to a trial point's values when they are asked for).
     let eval_at = |y: &[f64], want_gradient: bool| -> Option<usize> {
-        let mut st = state.borrow_mut();
+        let mut guard = state.borrow_mut();
+        let st = &mut *guard;
         let x: Vec<f64> = y.iter().zip(&scale).map(|(a, s)| a * s).collect();
         let known = st.history.iter().rposition(|e| e.x == x);
         if let Some(i) = known
@@ -525,15 +542,27 @@ pub fn optimize_with(
         {
             return Some(i);
         }
-        if stop() {
+        if st.test.ended.is_some() || stop() {
             return None;
         }
-        let result = evaluate(&x, want_gradient);
         match (want_gradient, known) {
-            (true, None) => st.steps.full_step(),
+            (true, None) => {
+                // A line search's full step: the previous full step, if pending, was
+                // accepted, and NLopt's convergence test runs on it before SLSQP asks
+                // for the next one.
+                if st.steps.pending
+                    && let Some(p) = st.last_full_step
+                    && st.test.accept(&st.history[p], &scale)
+                {
+                    st.steps.end_before_next_step();
+                    return None;
+                }
+                st.steps.full_step();
+            }
             (true, Some(_)) => st.steps.shorter_step_accepted(),
             (false, _) => st.steps.backtracked(),
         }
+        let result = evaluate(&x, want_gradient);
         if want_gradient {
             st.gradients += 1;
         } else {
@@ -557,6 +586,13 @@ pub fn optimize_with(
                 st.history.len() - 1
             }
         };
+        if want_gradient && known.is_none() {
+            st.last_full_step = Some(i);
+        }
+        if known.is_some() {
+            // An accepted shorter step: NLopt's test runs once its gradients are in.
+            st.test.accept(&st.history[i], &scale);
+        }
         // The best feasible point (rescanned: a replaced entry's values can move by
         // roundoff, the gradient run's arithmetic differing from the plain run's).
         st.best = (0..st.history.len())
@@ -564,10 +600,6 @@ pub fn optimize_with(
             .max_by(|&a, &b| st.history[a].efficiency().total_cmp(&st.history[b].efficiency()));
         Some(i)
     };
-    // −η/|η_baseline|: of order one, as the scaled variables and constraints are
-    // (with −η alone, k = 0.1's η ≈ 0.2 made the identity start of SLSQP's Hessian
-    // too stiff: Table 2 row 5 took 30 iterations against 19).
-    let per = 1.0 / magnitude(problem.baseline.efficiency, 1.0);
     let objective = |y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| -> f64 {
         let Some(i) = eval_at(y, grad.is_some()) else { return f64::NAN };
         let st = state.borrow();
@@ -579,52 +611,51 @@ pub fn optimize_with(
         }
         -e.efficiency() * per
     };
-    let mut opt = nlopt::Nlopt::new(nlopt::Algorithm::Slsqp, n, objective, nlopt::Target::Minimize, ());
-    let lower: Vec<f64> = (0..n).map(|k| problem.lower[k] / scale[k]).collect();
-    let upper: Vec<f64> = (0..n).map(|k| problem.upper[k] / scale[k]).collect();
-    let _ = opt.set_lower_bounds(&lower);
-    let _ = opt.set_upper_bounds(&upper);
-    // NLopt reads a limit of 0 as none; at least the start is evaluated.
-    let _ = opt.set_maxeval(max_evals.max(1));
-    let _ = opt.set_xtol_rel(1e-4);
-    let _ = opt.set_ftol_rel(1e-7);
-    let m = problem.constraint_count();
-    let constraint = |result: &mut [f64], y: &[f64], grad: Option<&mut [f64]>, _: &mut ()| {
-        let Some(i) = eval_at(y, grad.is_some()) else {
-            result.iter_mut().for_each(|r| *r = f64::NAN);
-            return;
-        };
-        let st = state.borrow();
-        let c = problem.constraints(&st.history[i].x, &st.history[i].g);
-        debug_assert_eq!(c.len(), m, "constraint_count and constraints disagree");
-        for (r, (v, _)) in result.iter_mut().zip(&c) {
-            *r = *v;
+    // One callback per constraint (the crate's form); the point's constraint values
+    // and gradients are computed once and shared by them.
+    let constraint = |row: usize, y: &[f64], grad: Option<&mut [f64]>| -> f64 {
+        let Some(i) = eval_at(y, grad.is_some()) else { return f64::NAN };
+        let mut guard = state.borrow_mut();
+        let st = &mut *guard;
+        let with_gradient = st.history[i].gradient;
+        if !matches!(&st.constraints, Some((k, g, _)) if *k == i && *g == with_gradient) {
+            let e = &st.history[i];
+            st.constraints = Some((i, with_gradient, problem.constraints(&e.x, &e.g)));
         }
+        let Some((_, _, c)) = &st.constraints else { return f64::NAN };
+        let (value, d) = &c[row];
         if let Some(g) = grad {
-            for (row, (_, d)) in c.iter().enumerate() {
-                for k in 0..n {
-                    g[row * n + k] = d[k] * scale[k];
-                }
+            for k in 0..n {
+                g[k] = d[k] * scale[k];
             }
         }
+        *value
     };
-    if m > 0 {
-        let _ = opt.add_inequality_mconstraint(m, constraint, (), &vec![CONSTRAINT_TOLERANCE; m]);
-    }
-    let mut y: Vec<f64> = (0..n).map(|k| x0[k] / scale[k]).collect();
-    let result = opt.optimize(&mut y);
-    // NLopt checks ftol and xtol only on completing a line search.
-    let converged = matches!(
-        result,
-        Ok((nlopt::SuccessState::Success | nlopt::SuccessState::FtolReached | nlopt::SuccessState::XtolReached, _))
-    );
-    let status = match result {
-        _ if stop() => "stopped by the user".to_string(),
-        Ok((s, _)) => format!("{s:?}"),
-        Err((f, _)) => format!("stopped: {f:?}"),
-    };
-    drop(opt);
+    let m = problem.constraint_count();
+    let rows: Vec<_> =
+        (0..m).map(|row| move |y: &[f64], g: Option<&mut [f64]>, _: &mut ()| constraint(row, y, g)).collect();
+    let cons: Vec<&dyn slsqp::Func<()>> = rows.iter().map(|c| c as &dyn slsqp::Func<()>).collect();
+    // The crate's own tests run only at strictly feasible points (its constraint
+    // tolerance is 0) and its relative x test never fires (its x weights are 0);
+    // `Convergence` runs NLopt's tests with the tolerance. Passing ftol here too keeps
+    // NLopt's behaviour at a roundoff-limited end.
+    let tolerances = slsqp::StopTols { ftol_rel: FTOL_REL, xtol_rel: XTOL_REL, ..slsqp::StopTols::default() };
+    // NLopt reads a limit of 0 as none; at least the start is evaluated.
+    let limit = max_evals.max(1) as usize;
+    let result = slsqp::minimize(objective, &y0, &bounds, &cons, (), limit, Some(tolerances));
+    drop(cons);
+    drop(rows);
     let st = state.into_inner();
+    // NLopt checks ftol and xtol only on completing a line search.
+    let (converged, status) = match (&st.test.ended, &result) {
+        _ if stop() => (false, "stopped by the user".to_string()),
+        (Some(why), _) => (true, why.to_string()),
+        (None, Ok((s, _, _))) => {
+            use slsqp::SuccessStatus::{FtolReached, Success, XtolReached};
+            (matches!(s, Success | FtolReached | XtolReached), format!("{s:?}"))
+        }
+        (None, Err((f, _, _))) => (false, format!("stopped: {f:?}")),
+    };
     Outcome {
         iterations: st.steps.finish(converged),
         simulations: st.simulations,
@@ -633,6 +664,86 @@ pub fn optimize_with(
         best: st.best,
         status,
         failures: st.failures,
+    }
+}
+
+/// SLSQP's relative tolerance on the objective between accepted steps.
+const FTOL_REL: f64 = 1e-7;
+/// SLSQP's relative tolerance on the (scaled) variables between accepted steps.
+const XTOL_REL: f64 = 1e-4;
+
+/// Why the bounds or the start cannot be handed to SLSQP (the crate panics on
+/// mismatched lengths): every bound finite and ordered, the start within them.
+fn check_setup(bounds: &[(f64, f64)], y0: &[f64]) -> Result<(), String> {
+    if y0.len() != bounds.len() {
+        return Err(format!("{} start values for {} variables", y0.len(), bounds.len()));
+    }
+    for (k, (&(lo, hi), &y)) in bounds.iter().zip(y0).enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+            return Err(format!("variable {k}: bounds [{lo}, {hi}] (scaled)"));
+        }
+        if !(lo..=hi).contains(&y) {
+            return Err(format!("variable {k}: start {y} outside [{lo}, {hi}] (scaled)"));
+        }
+    }
+    Ok(())
+}
+
+impl Outcome {
+    /// An optimization that evaluated nothing, ended for `status`.
+    fn unstarted(status: String) -> Self {
+        Self {
+            history: Vec::new(),
+            iterations: 0,
+            simulations: 0,
+            gradients: 0,
+            best: None,
+            status,
+            failures: Vec::new(),
+        }
+    }
+}
+
+/// NLopt's convergence test (`nlopt_slsqp` in `slsqp.c`, NLopt 2.9–2.10) with the
+/// constraint tolerance: at each accepted step that is feasible within
+/// [`CONSTRAINT_TOLERANCE`] and follows another accepted step, converged when the
+/// objective moved by less than [`FTOL_REL`] relative (`|Δf| < ftol (|f| + |f_prev|)/2`,
+/// or no change), else when the scaled variables moved by less than [`XTOL_REL`] of
+/// their size in the L1 norm. Once converged, SLSQP is answered no more points.
+#[derive(Debug)]
+struct Convergence {
+    /// The objective's factor (1/|η_baseline|).
+    per: f64,
+    /// The last accepted step: objective and scaled variables.
+    previous: Option<(f64, Vec<f64>)>,
+    /// Why it ended (NLopt's names), once it has.
+    ended: Option<&'static str>,
+}
+
+impl Convergence {
+    fn new(per: f64) -> Self {
+        Self { per, previous: None, ended: None }
+    }
+
+    /// Take `e` as an accepted step; whether that ends the optimization.
+    fn accept(&mut self, e: &Evaluation, scale: &[f64]) -> bool {
+        let f = -e.efficiency() * self.per;
+        let y: Vec<f64> = e.x.iter().zip(scale).map(|(x, s)| x / s).collect();
+        if let Some((f_prev, y_prev)) = &self.previous
+            && f_prev.is_finite()
+            && e.violation <= CONSTRAINT_TOLERANCE
+        {
+            let df = (f - f_prev).abs();
+            let dy: f64 = y.iter().zip(y_prev).map(|(a, b)| (a - b).abs()).sum();
+            let size: f64 = y.iter().map(|a| a.abs()).sum();
+            if df < FTOL_REL * (f.abs() + f_prev.abs()) * 0.5 || f == *f_prev {
+                self.ended = Some("FtolReached");
+            } else if dy < XTOL_REL * size {
+                self.ended = Some("XtolReached");
+            }
+        }
+        self.previous = Some((f, y));
+        self.ended.is_some()
     }
 }
 
@@ -649,13 +760,25 @@ struct State<'a> {
     steps: Steps,
     /// Points that could not be simulated, and why.
     failures: Vec<(Vec<f64>, String)>,
+    /// The last line search's full step (index into `history`).
+    last_full_step: Option<usize>,
+    /// NLopt's convergence test with the constraint tolerance.
+    test: Convergence,
+    /// The constraints of one history entry (and whether with gradients), shared by
+    /// the per-constraint callbacks.
+    constraints: Option<(usize, bool, Constraints)>,
 }
 
-/// SLSQP's accepted steps, counted from the order of the evaluations NLopt 2.9's
-/// driver asks for (`slsqp.c`): the start and the first trial point of each line
-/// search (the full step) with gradients; if the full step is accepted, the next
-/// request is the next line search's full step; if not, shorter trial points follow
-/// without gradients, and the accepted one is asked for again with gradients.
+/// Constraint values and their gradients, as [`Problem::constraints`] gives them.
+type Constraints = Vec<(f64, Vec<f64>)>;
+
+/// SLSQP's accepted steps, counted from the order of the evaluations its driver asks
+/// for (NLopt's `slsqp.c`, 2.9 and the 2.10.1 that the `slsqp` crate translates; the
+/// test `the_crate_asks_as_steps_assumes` checks the crate against it): the start and
+/// the first trial point of each line search (the full step) with gradients; if the
+/// full step is accepted, the next request is the next line search's full step; if
+/// not, shorter trial points follow without gradients, and the accepted one is asked
+/// for again with gradients.
 #[derive(Debug, Default)]
 struct Steps {
     accepted: usize,
@@ -680,6 +803,12 @@ impl Steps {
         self.accepted += 1;
         self.pending = false;
     }
+    /// The pending full step was accepted and ended the run (converged) before the
+    /// next full step was evaluated.
+    fn end_before_next_step(&mut self) {
+        self.accepted += usize::from(self.pending);
+        self.pending = false;
+    }
     /// The count, the last full step included if the run converged (NLopt tests ftol
     /// and xtol only after accepting a step; at the evaluation limit it is unknown).
     fn finish(&self, converged: bool) -> usize {
@@ -690,6 +819,70 @@ impl Steps {
 #[cfg(test)]
 mod tests {
     use super::Steps;
+    use std::cell::RefCell;
+
+    /// The `slsqp` crate's requests follow the order `Steps` counts from, on a
+    /// constrained Rosenbrock problem from several starts: the first is the start
+    /// with gradients; a plain (trial) request at a new point follows a full step or
+    /// another trial (one at a known point is a cache hit); a gradient request at a
+    /// point asked for before is the trial just evaluated (the accepted shorter step).
+    /// The starts between them backtrack and accept shorter steps, so every rule is
+    /// exercised; most converge (one ends by roundoff, as NLopt's code can).
+    #[test]
+    fn the_crate_asks_as_steps_assumes() {
+        let (mut backtracks, mut shorter, mut converged, mut repeats) = (0, 0, 0, 0);
+        for start in [[-1.2, 1.0], [-0.5, -0.5], [0.9, -0.9], [0.0, 1.2], [-1.0, -1.0]] {
+            let log = RefCell::new(Vec::<(Vec<f64>, bool)>::new());
+            let rosenbrock = |x: &[f64], g: Option<&mut [f64]>, _: &mut ()| {
+                log.borrow_mut().push((x.to_vec(), g.is_some()));
+                if let Some(g) = g {
+                    g[0] = -2.0 * (1.0 - x[0]) - 400.0 * x[0] * (x[1] - x[0] * x[0]);
+                    g[1] = 200.0 * (x[1] - x[0] * x[0]);
+                }
+                (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2)
+            };
+            // Inside the disc of radius 1.2 (the unconstrained optimum (1, 1) is not).
+            let disc = |x: &[f64], g: Option<&mut [f64]>, _: &mut ()| {
+                if let Some(g) = g {
+                    g[0] = 2.0 * x[0];
+                    g[1] = 2.0 * x[1];
+                }
+                x[0] * x[0] + x[1] * x[1] - 1.44
+            };
+            let cons: Vec<&dyn slsqp::Func<()>> = vec![&disc];
+            let tol = slsqp::StopTols { ftol_rel: 1e-10, ..slsqp::StopTols::default() };
+            let result = slsqp::minimize(rosenbrock, &start, &[(-2.0, 2.0), (-2.0, 2.0)], &cons, (), 200, Some(tol));
+            // Roundoff may end a start early, as it can end NLopt's: the requests up to
+            // there are what is checked.
+            converged += usize::from(result.is_ok());
+            let log = log.into_inner();
+            assert_eq!(log[0], (start.to_vec(), true), "the start first, with gradients");
+            let mut steps = Steps::default();
+            for k in 0..log.len() {
+                let (x, grad) = &log[k];
+                let seen = log[..k].iter().any(|(y, _)| y == x);
+                match (grad, seen) {
+                    (true, false) => steps.full_step(),
+                    (true, true) => {
+                        assert_eq!(&log[k - 1], &(x.clone(), false), "request {k} from {start:?}");
+                        steps.shorter_step_accepted();
+                        shorter += 1;
+                    }
+                    (false, false) => {
+                        assert!(k > 0 && log[k - 1].0 != *x, "request {k} from {start:?}");
+                        steps.backtracked();
+                        backtracks += 1;
+                    }
+                    // Answered from the cache (`optimize_with` evaluates it once), not
+                    // counted: the crate repeats a trial point as roundoff ends it.
+                    (false, true) => repeats += 1,
+                }
+            }
+            assert!(steps.finish(true) >= 2, "from {start:?}: {} steps", steps.finish(true));
+        }
+        assert!(backtracks > 0 && shorter > 0, "{backtracks} backtracks, {shorter} accepted shorter steps");
+        assert!(converged >= 3, "{converged} of 5 starts converged ({repeats} repeated trial points)");
+    }
 
     /// Full steps accepted at once, then convergence: three steps after the start.
     #[test]

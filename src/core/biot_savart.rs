@@ -18,9 +18,14 @@
 //! segment's own end (a wake corner evaluating the segments that meet there) gets
 //! exactly zero, since `r1 × r2 = 0`.
 //!
-//! Performance (DESIGN.md §7): inputs are structure-of-arrays; the inner loop runs over
-//! target points, each owning its accumulators, so it vectorises; rayon splits the
-//! targets into chunks for large problems.
+//! Performance (docs/performance.md): inputs are structure-of-arrays; the inner loop
+//! runs over target points, each owning its accumulators, so it vectorises; rayon
+//! splits the targets into chunks for large problems. The kernels are compiled three
+//! times, for AVX-512 (x86-64-v4), for AVX2 with FMA (v3) and for baseline x86-64, and
+//! `vectorized` picks one at run time (pulp's dispatch): the binary runs on any
+//! x86-64 machine and uses the widest vectors it has. The variants give the same bits:
+//! no variant reassociates or fuses an operation the source does not (`mul_add` is a
+//! fused multiply-add in each, by instruction or in software).
 
 use super::real::Real;
 use super::sensitivity::tangent::Tangent;
@@ -258,6 +263,51 @@ const FOUR_PI_INV: f64 = 0.25 / std::f64::consts::PI;
 /// velocity (the classical convention for a singular self-influence).
 const TINY: f64 = 1e-300;
 
+/// Run `f` compiled for the widest instruction set this CPU has: AVX-512
+/// (x86-64-v4), AVX2 with FMA (v3), or baseline x86-64 (pulp's run-time dispatch,
+/// detected once). Only what is inlined into `f` is compiled for the chosen set, so
+/// the kernels called inside are `#[inline(always)]`.
+#[inline(always)]
+fn vectorized<R>(f: impl FnOnce() -> R) -> R {
+    struct Op<F>(F);
+    impl<R, F: FnOnce() -> R> pulp::WithSimd for Op<F> {
+        type Output = R;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> R {
+            (self.0)()
+        }
+    }
+    arch().dispatch(Op(f))
+}
+
+/// The instruction set the kernels run with, detected once; `FLAPWING_SIMD=generic`
+/// in the environment forces the baseline code (to compare the variants).
+fn arch() -> pulp::Arch {
+    static ARCH: std::sync::OnceLock<pulp::Arch> = std::sync::OnceLock::new();
+    *ARCH.get_or_init(|| match std::env::var("FLAPWING_SIMD").as_deref() {
+        Ok("generic") => pulp::Arch::Scalar,
+        _ => pulp::Arch::new(),
+    })
+}
+
+/// The instruction set the Biot–Savart kernels run with: `"x86-64-v4 (AVX-512)"`,
+/// `"x86-64-v3 (AVX2, FMA)"`, or `"generic"` (baseline code).
+pub fn instruction_set() -> &'static str {
+    struct Which;
+    impl pulp::WithSimd for Which {
+        type Output = &'static str;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> &'static str {
+            match std::any::type_name::<S>().rsplit("::").next() {
+                Some("V4") => "x86-64-v4 (AVX-512)",
+                Some("V3") => "x86-64-v3 (AVX2, FMA)",
+                _ => "generic",
+            }
+        }
+    }
+    arch().dispatch(Which)
+}
+
 /// Fewest points per rayon task: below this the per-segment loop overhead dominates.
 const MIN_CHUNK: usize = 16;
 /// Work (segment–point pairs) below which one thread does it all.
@@ -284,9 +334,14 @@ pub fn add_induced_sets_generic<T: Real>(sets: &[&Segments<T>], pts: &Points<T>,
     debug_assert_eq!(out.u.len(), n);
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>();
     if pairs < SERIAL_PAIRS {
-        for segs in sets {
-            kernel(segs, &pts.x, &pts.y, &pts.z, core2, &mut out.u, &mut out.v, &mut out.w);
-        }
+        vectorized(
+            #[inline(always)]
+            || {
+                for segs in sets {
+                    kernel(segs, &pts.x, &pts.y, &pts.z, core2, &mut out.u, &mut out.v, &mut out.w);
+                }
+            },
+        );
         return;
     }
     // About four tasks per thread, in whole SIMD widths.
@@ -295,9 +350,14 @@ pub fn add_induced_sets_generic<T: Real>(sets: &[&Segments<T>], pts: &Points<T>,
     out.u.par_chunks_mut(chunk).zip(out.v.par_chunks_mut(chunk)).zip(out.w.par_chunks_mut(chunk)).enumerate().for_each(
         |(k, ((u, v), w))| {
             let r = k * chunk..(k * chunk + u.len());
-            for segs in sets {
-                kernel(segs, &pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()], core2, u, v, w);
-            }
+            vectorized(
+                #[inline(always)]
+                || {
+                    for segs in sets {
+                        kernel(segs, &pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()], core2, u, v, w);
+                    }
+                },
+            );
         },
     );
 }
@@ -305,8 +365,9 @@ pub fn add_induced_sets_generic<T: Real>(sets: &[&Segments<T>], pts: &Points<T>,
 /// The serial kernel: outer loop over segments, inner (vectorised) loop over points,
 /// each point owning its accumulator. (Holding a block of points in registers while
 /// looping over segments measured slower here: the leftover points run scalar.)
+/// Inlined into [`vectorized`]'s variants.
 #[allow(clippy::too_many_arguments)]
-#[inline(never)]
+#[inline(always)]
 fn kernel<T: Real>(segs: &Segments<T>, px: &[T], py: &[T], pz: &[T], core2: T, u: &mut [T], v: &mut [T], w: &mut [T]) {
     let n = px.len();
     let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
@@ -383,24 +444,35 @@ pub fn add_induced_tangent<const N: usize>(
             let r = k * chunk..(k * chunk + u.len());
             let p = [&pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r.clone()]];
             if forms.is_empty() && N < FACTOR_FROM {
-                for segs in sets {
-                    tangent_kernel_pairwise(segs, p, core2, [u, v, w]);
-                }
+                vectorized(
+                    #[inline(always)]
+                    || {
+                        for segs in sets {
+                            tangent_kernel_pairwise(segs, p, core2, [u, v, w]);
+                        }
+                    },
+                );
                 return;
             }
             let mut jacobian = vec![[0.0; 9]; u.len()];
             let mut scratch = BlockScratch::default();
+            // The lattice kernel dispatches by itself (a function of its own).
             for form in &forms {
-                tangent_kernel_lattice(form, p, core2, [u, v, w], &mut jacobian, &mut scratch);
+                tangent_kernel_lattice(form, p, core2, [&mut *u, &mut *v, &mut *w], &mut jacobian, &mut scratch);
             }
-            for &set in &others {
-                if N < FACTOR_FROM {
-                    tangent_kernel_pairwise(sets[set], p, core2, [u, v, w]);
-                } else {
-                    tangent_kernel(sets[set], p, core2, [u, v, w], &mut jacobian);
-                }
-            }
-            apply_point_motion(p, &jacobian, [u, v, w]);
+            vectorized(
+                #[inline(always)]
+                || {
+                    for &set in &others {
+                        if N < FACTOR_FROM {
+                            tangent_kernel_pairwise(sets[set], p, core2, [u, v, w]);
+                        } else {
+                            tangent_kernel(sets[set], p, core2, [u, v, w], &mut jacobian);
+                        }
+                    }
+                    apply_point_motion(p, &jacobian, [u, v, w]);
+                },
+            );
         },
     );
 }
@@ -479,8 +551,9 @@ const LATTICE_FROM: usize = 2;
 /// points) from [`FACTOR_FROM`] directions on: outer loop over
 /// segments (each segment's tangents are read once per block of points), inner over
 /// points, innermost (vectorised, fused multiply-adds) over the directions. Adds each pair's value and segment-motion terms to `u, v, w`, and
-/// its point-motion matrix (row-major) to `jacobian`.
-#[inline(never)]
+/// its point-motion matrix (row-major) to `jacobian`. Inlined into [`vectorized`]'s
+/// variants.
+#[inline(always)]
 fn tangent_kernel<const N: usize>(
     segs: &Segments<Tangent<N>>,
     [px, py, pz]: [&[Tangent<N>]; 3],
@@ -717,6 +790,22 @@ struct BlockScratch {
 #[inline(never)]
 fn tangent_kernel_lattice<const N: usize>(
     form: &VertexForm<N>,
+    p: [&[Tangent<N>]; 3],
+    core2: f64,
+    out: [&mut [Tangent<N>]; 3],
+    jacobian: &mut [[f64; 9]],
+    scratch: &mut BlockScratch,
+) {
+    vectorized(
+        #[inline(always)]
+        || lattice_blocks(form, p, core2, out, jacobian, scratch),
+    );
+}
+
+/// [`tangent_kernel_lattice`]'s work, inlined into [`vectorized`]'s variants.
+#[inline(always)]
+fn lattice_blocks<const N: usize>(
+    form: &VertexForm<N>,
     [px, py, pz]: [&[Tangent<N>]; 3],
     core2: f64,
     [u, v, w]: [&mut [Tangent<N>]; 3],
@@ -787,12 +876,14 @@ struct BlockSums {
 }
 
 /// One segment against a block of points, straight-line code over the lanes
-/// (vectorised; its own function so that the sums it adds to cannot alias): the
-/// terms of `pair_terms` (zero where `pair` gives `None`, for finite inputs), added to
-/// the point-motion matrices
-/// and velocities, the two ends' matrices `ka`, `kb` and the circulation's `kk`.
+/// (vectorised: the block's sums are a local of the caller, the second vertex's and
+/// the circulation's are copied in and out, so that nothing written but `ka` may
+/// alias; inlined, the function's arguments would not say so): the terms of `pair_terms`
+/// (zero where `pair` gives `None`, for finite inputs), added to the point-motion
+/// matrices and velocities, the two ends' matrices `ka`, `kb` and the circulation's
+/// `kk`.
 /// `segment` is `[A, B, [Γ/(4π), δ², ±1 (−1 for an image)]]`.
-#[inline(never)]
+#[inline(always)]
 fn lattice_lanes(
     p: &[[f64; BLOCK]; 3],
     [a, bb, [g, core2, ysign]]: [[f64; 3]; 3],
@@ -801,6 +892,12 @@ fn lattice_lanes(
     kk: &mut [[f64; BLOCK]; 3],
     sums: &mut BlockSums,
 ) {
+    // Local copies of the second vertex's and the circulation's sums: the compiled
+    // variant (inlined, so without the arguments' no-alias promise) then sees that
+    // nothing it writes but `ka` can alias, and vectorises.
+    let (out_b, out_k) = (kb, kk);
+    let (mut lb, mut lk) = (*out_b, *out_k);
+    let (kb, kk) = (&mut lb, &mut lk);
     let two_core = 2.0 * core2;
     let r0 = [bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]];
     let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
@@ -846,13 +943,14 @@ fn lattice_lanes(
             m[8][l] = c[2].mul_add(q[2], m[8][l]);
         }
     }
+    (*out_b, *out_k) = (lb, lk);
 }
 
 /// The serial tangent kernel for few directions (below [`FACTOR_FROM`]): outer loop
 /// over segments (each segment's tangents are read once per block of points), inner
 /// over points, innermost over the directions, each pair contracted with
 /// `dr1 = dP − dA`, `dr2 = dP − dB` in full.
-#[inline(never)]
+#[inline(always)]
 fn tangent_kernel_pairwise<const N: usize>(
     segs: &Segments<Tangent<N>>,
     [px, py, pz]: [&[Tangent<N>]; 3],
@@ -910,6 +1008,7 @@ fn tangent_kernel_pairwise<const N: usize>(
 }
 
 /// Add each point's summed point-motion matrix times its own tangents.
+#[inline(always)]
 fn apply_point_motion<const N: usize>(
     [px, py, pz]: [&[Tangent<N>]; 3],
     jacobian: &[[f64; 9]],
@@ -928,7 +1027,7 @@ fn apply_point_motion<const N: usize>(
 
 #[cfg(test)]
 mod tests {
-    //! Kernel identities (DESIGN.md §5, first rung).
+    //! Kernel identities (docs/method.md, "The validation ladder", first rung).
     use super::*;
     use std::f64::consts::PI;
 

@@ -1,21 +1,19 @@
-//! flapwing: a workbench for flapping-wing design.
+//! flapwing: a workbench for flapping-wing design, an unsteady vortex-lattice method
+//! with a free wake, exact gradients of its cycle means and a morphing optimizer.
 //!
-//! The pipeline: a TOML case file ([`case`]) resolves into [`core::params::Params`];
-//! [`core::solver::Simulation`] marches the unsteady vortex-lattice method step by step
-//! (morph, move, shed, solve, loads, roll up); [`output`] writes what users open
-//! (JSON summary, CSV history, VTK PolyData for ParaView).
-//!
-//! Threading: a simulation is single-owner state; the Biot–Savart sums inside one
-//! step run on rayon's pool (split over target points). The window ([`app`]) owns
-//! the UI thread, the wgpu device and egui; a named solver thread ([`worker`]) owns
-//! the simulation, advances it one step at a time and publishes immutable snapshots
-//! ([`scene::Frame`]s, loads) into a latest-wins slot, waking the UI; failures travel
-//! on a separate channel. The panels ([`ui`]) are functions of state that return
-//! actions; [`render`] draws a scene into a texture for the window and for
-//! [`headless`] PNG frames alike.
+//! - [`case`] reads case files (and [`cases`] the shipped ones) into [`core::params::Params`];
+//!   [`core`] is the physics: the time march, the sensitivities and the optimizer (it
+//!   imports no GPU or UI crate).
+//! - [`output`], [`plot`] and [`study`] write what users open; [`app`], [`worker`],
+//!   [`ui`], [`scene`], [`render`] and [`headless`] are the workbench window and its
+//!   headless PNG frames.
+//! - The repository's `docs/` has the rest: `cli.md`, `case-file.md`, `workbench.md`,
+//!   `method.md`, `paper-results.md`, `performance.md` and `design.md` (the layers,
+//!   the threading, the data flow and the error policy).
 
 pub mod app;
 pub mod case;
+pub mod cases;
 pub mod core;
 pub mod headless;
 pub mod output;
@@ -25,3 +23,8 @@ pub mod scene;
 pub mod study;
 pub mod ui;
 pub mod worker;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

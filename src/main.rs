@@ -20,7 +20,7 @@ struct Cli {
 enum Command {
     /// Run a case: prints a one-line summary, writes summary.json, history.csv, wing.vtp, wake.vtp.
     Simulate {
-        /// The case file (TOML).
+        /// The case: a TOML file, or a shipped case's name (`flapwing cases`).
         case: PathBuf,
         /// Override a key by its dotted path, the value parsed as TOML (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -34,7 +34,7 @@ enum Command {
     },
     /// Gradients of the cycle means (and KS) with respect to the morphing design variables.
     Gradient {
-        /// The case file (TOML).
+        /// The case: a TOML file, or a shipped case's name (`flapwing cases`).
         case: PathBuf,
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -60,7 +60,7 @@ enum Command {
     },
     /// Maximise propulsive efficiency under lift, thrust and deflection constraints (SLSQP).
     Optimize {
-        /// The case file (TOML); its scheduled coefficients are the variables and the start.
+        /// The case (a TOML file or a shipped case's name); its scheduled coefficients are the variables and the start.
         case: PathBuf,
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -100,7 +100,7 @@ enum Command {
     },
     /// Validate a case and print its resolved parameters.
     Check {
-        /// The case file (TOML).
+        /// The case: a TOML file, or a shipped case's name (`flapwing cases`).
         case: PathBuf,
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -108,7 +108,7 @@ enum Command {
     },
     /// Open the workbench window on a case (default: the paper's k = 0.75 case).
     Gui {
-        /// The case to open.
+        /// The case to open: a TOML file or a shipped case's name (default paper-k0.75).
         case: Option<PathBuf>,
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -128,9 +128,11 @@ enum Command {
         #[arg(long)]
         idle: bool,
     },
+    /// List the shipped cases (each command takes a shipped case's name for CASE).
+    Cases,
     /// Run a case offscreen and write every K-th step as PNG plus manifest.json.
     Render {
-        /// The case file (TOML).
+        /// The case: a TOML file, or a shipped case's name (`flapwing cases`).
         case: PathBuf,
         /// Override a key by its dotted path (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -160,6 +162,10 @@ fn main() {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Some(Command::Cases) => {
+            cases();
+            Ok(())
+        }
         Some(Command::Simulate { case, set, out, force }) => simulate(&case, &set, out, force),
         Some(Command::Check { case, set }) => check(&case, &set),
         Some(Command::Study { table, max_iter, rows, out }) => study(&table, max_iter, &rows, out),
@@ -195,8 +201,7 @@ fn run(cli: Cli) -> Result<()> {
 /// The main job: the workbench window. Where no display exists it says so and renders
 /// the case headless instead (`flapwing render`).
 fn gui(case: Option<PathBuf>, set: &[String], options: flapwing::app::Options) -> Result<()> {
-    let path = case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE));
-    let loaded = Case::load(&path, set)?;
+    let (loaded, path) = open(&case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE)), set)?;
     let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
     if !has_display {
         eprintln!(
@@ -220,7 +225,8 @@ fn render(
     camera: Option<&str>,
 ) -> Result<()> {
     use flapwing::headless;
-    let case = Case::load(path, set)?;
+    let (case, path) = open(path, set)?;
+    let path = path.as_path();
     let size = headless::parse_size(size)?;
     let camera = camera.map(headless::parse_camera).transpose()?;
     if every == 0 {
@@ -248,8 +254,21 @@ fn render(
     Ok(())
 }
 
-/// The case the workbench opens by default.
-const DEFAULT_CASE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");
+/// The case the workbench opens by default (shipped: built into the binary).
+const DEFAULT_CASE: &str = "paper-k0.75";
+
+/// The case `arg` names (a file, else a shipped case) and the path that names it.
+fn open(arg: &Path, set: &[String]) -> Result<(Case, PathBuf)> {
+    Ok(flapwing::cases::open(arg, set)?)
+}
+
+/// `flapwing cases`: each shipped case's name and title, one a line.
+fn cases() {
+    for (name, text) in flapwing::cases::SHIPPED {
+        let title = Case::from_toml_str(text, name, &[]).ok().and_then(|c| c.title).unwrap_or_default();
+        println!("{name:<26} {title}");
+    }
+}
 
 fn gradient(
     path: &Path,
@@ -261,7 +280,8 @@ fn gradient(
     out: Option<PathBuf>,
 ) -> Result<()> {
     use flapwing::core::sensitivity::{Method, design_variables, gradients};
-    let case = Case::load(path, set)?;
+    let (case, path) = open(path, set)?;
+    let path = path.as_path();
     let params = case.resolve()?;
     let method = match method {
         "direct" => Method::Direct,
@@ -336,7 +356,8 @@ fn optimize(
     starts: flapwing::study::Starts,
     out: Option<PathBuf>,
 ) -> Result<()> {
-    let case = Case::load(path, set)?;
+    let (case, path) = open(path, set)?;
+    let path = path.as_path();
     let warm = warm.map(|w| Case::load(w, &[])).transpose()?;
     let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
     let o = flapwing::study::optimize_case(path, &case, warm.as_ref(), max_iter, starts, &dir)?;
@@ -505,7 +526,8 @@ fn sensitivity_figures(
 }
 
 fn check(path: &Path, set: &[String]) -> Result<()> {
-    let case = Case::load(path, set)?;
+    let (case, path) = open(path, set)?;
+    let path = path.as_path();
     let p = case.resolve()?;
     println!("# {}: valid", path.display());
     println!(
@@ -524,12 +546,14 @@ fn check(path: &Path, set: &[String]) -> Result<()> {
         p.time.steps,
         p.mesh.chordwise * p.mesh.spanwise
     );
+    println!("# kernels: {}", flapwing::core::biot_savart::instruction_set());
     print!("{}", case.to_toml_string());
     Ok(())
 }
 
 fn simulate(path: &Path, set: &[String], out: Option<PathBuf>, force: bool) -> Result<()> {
-    let case = Case::load(path, set)?;
+    let (case, path) = open(path, set)?;
+    let path = path.as_path();
     let params = case.resolve()?;
     let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, ""));
     if dir.join("summary.json").exists() && !force {

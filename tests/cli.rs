@@ -1,4 +1,4 @@
-//! The command line as users script against it (DESIGN.md §4): outputs, the fresh
+//! The command line as users script against it (docs/cli.md): outputs, the fresh
 //! default folder, and one clear line for every kind of bad input.
 
 #![allow(clippy::expect_used)] // test helpers stop the test on failure
@@ -413,4 +413,77 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr.contains("no-such-optimum.toml") && stderr.lines().count() == 1, "{stderr}");
+}
+
+/// An installed binary carries its cases: copied to a scratch folder and run from
+/// another, far from the source tree, `cases` lists every shipped case, a name opens
+/// one (`runs/NAME-001` keeps the whole name), a file of that name wins over the
+/// shipped case, and the binary holds no path into the source tree's cases.
+#[test]
+fn an_installed_binary_carries_its_cases() {
+    let bin_dir = tempfile::tempdir().expect("temp dir");
+    let bin = bin_dir.path().join("flapwing");
+    std::fs::copy(env!("CARGO_BIN_EXE_flapwing"), &bin).expect("copy the binary");
+    let bytes = std::fs::read(&bin).expect("binary");
+    let tree = format!("{}/assets", env!("CARGO_MANIFEST_DIR"));
+    assert!(!bytes.windows(tree.len()).any(|w| w == tree.as_bytes()), "the binary names {tree}");
+    let cwd = tempfile::tempdir().expect("temp dir");
+    let run = |args: &[&str]| Command::new(&bin).args(args).current_dir(cwd.path()).output().expect("binary runs");
+
+    let o = run(&["cases"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let listed = String::from_utf8_lossy(&o.stdout).to_string();
+    for (name, _) in flapwing::cases::SHIPPED {
+        assert!(listed.lines().any(|l| l.split_whitespace().next() == Some(name)), "{name} not in:\n{listed}");
+    }
+    assert_eq!(listed.lines().count(), flapwing::cases::SHIPPED.len());
+
+    let o = run(&["simulate", "paper-k0.75", "--set", "time.periods=0.5", "--set", "time.average_periods=0.25"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(cwd.path().join("runs/paper-k0.75-001/summary.json").exists(), "{}", String::from_utf8_lossy(&o.stdout));
+
+    // A file named like a shipped case is the one opened.
+    let shipped = flapwing::cases::shipped("paper-k0.75").expect("shipped");
+    let own: String = shipped.lines().filter(|l| !l.starts_with("title")).map(|l| format!("{l}\n")).collect();
+    std::fs::write(cwd.path().join("paper-k0.75"), format!("title = \"my own\"\n{own}")).expect("write");
+    let o = run(&["check", "paper-k0.75"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("title = \"my own\""));
+
+    let o = run(&["check", "paper-k0.76"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err.contains("paper-k0.76") && err.contains("flapwing cases"), "{err}");
+}
+
+/// The Biot–Savart kernels' baseline variant (`FLAPWING_SIMD=generic`) and the one
+/// this CPU gets give the same bits: the means of a free-wake run (value kernel) and
+/// a 28-variable gradient (the lattice tangent kernel) alike.
+#[test]
+fn every_kernel_variant_gives_the_same_bits() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let run = |simd: Option<&str>, args: &[&str], out: &str, file: &str| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_flapwing"));
+        c.args(args).args(["--out", out]).current_dir(dir.path());
+        if let Some(s) = simd {
+            c.env("FLAPWING_SIMD", s);
+        }
+        let o = c.output().expect("binary runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = std::fs::read_to_string(dir.path().join(out).join(file)).expect("output");
+        let mut json: serde_json::Value = serde_json::from_str(&text).expect("json");
+        json.as_object_mut().expect("object").remove("seconds");
+        json
+    };
+    let simulate = ["simulate", "paper-k0.75"];
+    let (generic, best) =
+        (run(Some("generic"), &simulate, "s1", "summary.json"), run(None, &simulate, "s2", "summary.json"));
+    assert!(generic["efficiency"].as_f64().is_some_and(|e| e > 0.1));
+    assert_eq!(generic, best, "the generic and the dispatched value kernels differ");
+    let short = ["--set", "time.periods=0.5", "--set", "time.average_periods=0.25"];
+    let gradient = [&["gradient", "paper-k0.75-spline28"][..], &short].concat();
+    let (generic, best) =
+        (run(Some("generic"), &gradient, "g1", "gradient.json"), run(None, &gradient, "g2", "gradient.json"));
+    assert!(generic["functions"]["efficiency"]["gradient"].as_array().is_some_and(|g| g.len() == 28));
+    assert_eq!(generic, best, "the generic and the dispatched tangent kernels differ");
 }

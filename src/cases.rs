@@ -1,0 +1,96 @@
+//! The shipped cases (`assets/cases/*.toml`), built into the binary: an installed
+//! `flapwing` opens them by name anywhere (`flapwing simulate paper-k0.75`), with
+//! the source tree gone. `flapwing cases` lists them.
+
+use crate::case::{Case, CaseError};
+use std::path::{Path, PathBuf};
+
+/// Every shipped case: its name (the file name without `.toml`) and its text.
+pub const SHIPPED: &[(&str, &str)] = &[
+    ("heave-ar200-k0.5", include_str!("../assets/cases/heave-ar200-k0.5.toml")),
+    ("paper-k0.1-twist", include_str!("../assets/cases/paper-k0.1-twist.toml")),
+    ("paper-k0.1", include_str!("../assets/cases/paper-k0.1.toml")),
+    ("paper-k0.75-spline28", include_str!("../assets/cases/paper-k0.75-spline28.toml")),
+    ("paper-k0.75-twist", include_str!("../assets/cases/paper-k0.75-twist.toml")),
+    ("paper-k0.75", include_str!("../assets/cases/paper-k0.75.toml")),
+    ("steady-ar6-flat", include_str!("../assets/cases/steady-ar6-flat.toml")),
+    ("table2-row1", include_str!("../assets/cases/table2-row1.toml")),
+    ("table2-row2", include_str!("../assets/cases/table2-row2.toml")),
+    ("table2-row3", include_str!("../assets/cases/table2-row3.toml")),
+    ("table2-row4", include_str!("../assets/cases/table2-row4.toml")),
+    ("table2-row5", include_str!("../assets/cases/table2-row5.toml")),
+    ("table2-row6", include_str!("../assets/cases/table2-row6.toml")),
+    ("table3-row1", include_str!("../assets/cases/table3-row1.toml")),
+    ("table3-row2", include_str!("../assets/cases/table3-row2.toml")),
+    ("table3-row3", include_str!("../assets/cases/table3-row3.toml")),
+    ("table3-row4", include_str!("../assets/cases/table3-row4.toml")),
+    ("table3-row5", include_str!("../assets/cases/table3-row5.toml")),
+    ("table3-row6", include_str!("../assets/cases/table3-row6.toml")),
+    ("wagner-ar200", include_str!("../assets/cases/wagner-ar200.toml")),
+];
+
+/// The text of the shipped case `name` (with or without `.toml`).
+pub fn shipped(name: &str) -> Option<&'static str> {
+    let name = name.strip_suffix(".toml").unwrap_or(name);
+    SHIPPED.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
+}
+
+/// Open the case `arg` names with `overrides` applied: the file at that path if one
+/// exists, else the shipped case of that name. Also returns the path that names the
+/// case in messages and output folders (`NAME.toml` for a shipped case, so that
+/// `runs/NAME-001` keeps the whole name).
+pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
+    let name = arg.to_str().filter(|_| !arg.exists() && arg.components().count() == 1);
+    match name.and_then(|n| shipped(n).map(|text| (n, text))) {
+        Some((n, text)) => {
+            let path = PathBuf::from(format!("{}.toml", n.strip_suffix(".toml").unwrap_or(n)));
+            let case = Case::from_toml_str(text, &format!("{} (shipped)", path.display()), overrides)?;
+            Ok((case, path))
+        }
+        None => match Case::load(arg, overrides) {
+            Err(CaseError::Io { file, reason }) if !arg.exists() => Err(CaseError::Io {
+                file,
+                reason: format!("{reason}, and no shipped case has that name (`flapwing cases` lists them)"),
+            }),
+            other => other.map(|case| (case, arg.to_path_buf())),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every file in `assets/cases` is shipped, and every shipped case is valid.
+    #[test]
+    fn every_case_file_is_shipped_and_valid() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cases");
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .expect("assets/cases")
+            .filter_map(|e| e.ok()?.file_name().to_str()?.strip_suffix(".toml").map(str::to_string))
+            .collect();
+        files.sort();
+        let mut names: Vec<&str> = SHIPPED.iter().map(|(n, _)| *n).collect();
+        names.sort();
+        assert_eq!(files, names, "assets/cases and SHIPPED differ");
+        for (name, text) in SHIPPED {
+            let on_disk = std::fs::read_to_string(dir.join(format!("{name}.toml"))).expect("case file");
+            assert_eq!(*text, on_disk, "{name}");
+            Case::from_toml_str(text, name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+    }
+
+    /// A name opens the shipped case (with or without `.toml`); an unknown name says
+    /// that no shipped case has it.
+    #[test]
+    fn names_open_shipped_cases() {
+        let (case, path) = open(Path::new("paper-k0.75"), &[]).expect("shipped");
+        assert_eq!(path, PathBuf::from("paper-k0.75.toml"));
+        assert_eq!(case, Case::from_toml_str(shipped("paper-k0.75").expect("text"), "x", &[]).expect("case"));
+        let (case, path) = open(Path::new("wagner-ar200.toml"), &["title='mine'".into()]).expect("with .toml");
+        assert_eq!(path, PathBuf::from("wagner-ar200.toml"));
+        assert_eq!(case.title.as_deref(), Some("mine"), "the overrides apply");
+        let err = open(Path::new("no-such-case"), &[]).expect_err("unknown").to_string();
+        assert!(err.contains("no-such-case") && err.contains("flapwing cases"), "{err}");
+    }
+}

@@ -1,7 +1,11 @@
 #![allow(clippy::expect_used)]
 //! The real window: `flapwing gui` under Xvfb (a virtual X display) takes a
 //! screenshot of itself through egui's screenshot command and closes. Needs
-//! `xvfb-run` (Debian packages `xvfb` and `xauth`; `.ci/run` installs them).
+//! `xvfb-run` (Debian packages `xvfb` and `xauth`; `.ci/run` installs them): without
+//! it the test says on stderr that it was skipped and passes, unless
+//! `FLAPWING_REQUIRE_WINDOW=1` (as `.ci/run` sets), which makes it fail.
+
+mod common;
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -9,11 +13,16 @@ use std::time::{Duration, Instant};
 #[test]
 fn the_window_opens_under_xvfb_stays_up_and_draws() {
     let found = Command::new("sh").args(["-c", "command -v xvfb-run"]).output().expect("sh");
-    assert!(
-        found.status.success(),
-        "xvfb-run not found: this test opens the real window on a virtual display; \
-         install it with `apt-get install -y xvfb xauth` (as root)"
-    );
+    if !found.status.success()
+        && common::skip_without(
+            "the window test",
+            "xvfb-run is not on PATH (it opens the real window on a virtual display)",
+            "`apt-get install -y xvfb xauth` (as root)",
+            "FLAPWING_REQUIRE_WINDOW",
+        )
+    {
+        return;
+    }
     let dir = tempfile::tempdir().expect("tmp");
     let shot = dir.path().join("window.png");
     let case = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");

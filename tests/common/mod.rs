@@ -44,3 +44,19 @@ pub fn run(p: Params<f64>) -> (Means<f64>, Simulation<f64>) {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// Whether a test that needs `what` (missing on this machine because `why`) may be
+/// skipped: it prints on stderr that it was skipped, `why` and how to install what
+/// it needs, and returns true. With `require` (an environment variable, e.g.
+/// `FLAPWING_REQUIRE_WINDOW`) set to `1` it panics instead: CI sets it, so a missing
+/// install fails there rather than passing untested.
+pub fn skip_without(what: &str, why: &str, install: &str, require: &str) -> bool {
+    if std::env::var(require).is_ok_and(|v| v == "1") {
+        panic!("{what}: {why}; {require}=1 requires it: {install}");
+    }
+    // Straight to the process's stderr: the test harness captures `eprintln!` of a
+    // passing test, and this line is for the person running the tests.
+    let line = format!("SKIPPED {what}: {why}; {install} to run it ({require}=1 makes this a failure)\n");
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
+    true
+}

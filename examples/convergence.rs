@@ -1,4 +1,4 @@
-//! Convergence study of the paper's cases in panels and time step (DESIGN.md §5):
+//! Convergence study of the paper's cases in panels and time step (docs/paper-results.md, "Convergence in panels and time step"):
 //! prints a Markdown table of the cycle means. Run with
 //! `cargo run --release --example convergence`.
 

@@ -222,7 +222,7 @@ fn modal_sensitivity_sums_to_the_design_gradient() {
 /// largest |dC_L/dθ1(j)| over the averaging window exceeds the k = 0.1 one by more
 /// than 100x (measured: 19.7 against 0.044 per rad). What the paper does not show:
 /// C_L at step 50 is most sensitive to the twist around step 10, a period earlier
-/// (|dC_L(50)/dθ1(9)| ≈ 740 per rad), through the wake (see the README).
+/// (|dC_L(50)/dθ1(9)| ≈ 740 per rad), through the wake (docs/paper-results.md, "Sensitivities against the paper's Figs 10–12").
 #[test]
 fn fig12_at_k075_peaks_one_step_back() {
     use flapwing::core::sensitivity::modal_sensitivity;

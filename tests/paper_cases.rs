@@ -1,6 +1,6 @@
 //! The paper's Sec. IV cases (Stanford & Beran 2010, reference values from the text
 //! of Sec. IV and Tables 2–3): what this implementation reproduces, asserted; what it
-//! does not, measured and discussed in the README ("Method and validation").
+//! does not, measured and discussed in docs/paper-results.md ("The paper's cases").
 
 #![allow(clippy::expect_used)] // tests stop on a failed run
 
@@ -17,7 +17,7 @@ fn window(case: &str) -> (Means<f64>, Vec<StepLoads<f64>>) {
 /// k = 0.75, rigid: C_L 1.389, C_T 1.840, C_P 7.371 in the paper; the issue's
 /// targets are 5 % for lift, 15 % for thrust, 10 % for power. Lift and thrust are met
 /// (measured +1.5 %, −4.6 %); the force-based power is 10.4 % low, asserted at 15 %
-/// so that a regression shows (the README discusses the gap).
+/// so that a regression shows (docs/paper-results.md discusses the gap).
 #[test]
 fn k075_lift_thrust_and_power() {
     let (m, _) = window("paper-k0.75.toml");

@@ -1,5 +1,5 @@
 //! The steady limit: an impulsively started flat rectangular wing run to steady state
-//! against lifting-surface theory (DESIGN.md §5, second rung).
+//! against lifting-surface theory (docs/method.md, "The validation ladder", second rung).
 
 #![allow(clippy::expect_used)] // tests stop on a failed run
 

@@ -22,7 +22,7 @@ fn half_span_with_images_equals_full_span() {
 }
 
 /// The root column of the wing and of the wake stays on the symmetry plane (the
-/// remedy for the unpaired root vortices of DESIGN.md §3).
+/// remedy for the unpaired root vortices of docs/method.md, "The root on the symmetry plane").
 #[test]
 fn root_stays_on_symmetry_plane() {
     let (_, sim) = run(shipped("paper-k0.75.toml", &[]));

@@ -3,7 +3,7 @@
 //!
 //! The time step is set so that a wake panel is as long as a chord panel (U Δt =
 //! Δx = c/8): the K&P lattice is accurate when the two lengths match (at four times
-//! the chord panel the heave lift amplitude is 10 % low; see the README).
+//! the chord panel the heave lift amplitude is 10 % low; see docs/method.md, "Two properties of the paper's force model").
 
 #![allow(clippy::expect_used)] // tests stop on a failed run
 

@@ -19,13 +19,14 @@
 //! the fixed orientation of that body frame in flight. That is flapping about the
 //! pitched root chord: the stroke plane tilts with the pitch, the tip moving forward
 //! on the downstroke. The other reading (pitch inside x_o, flapping about the inertial
-//! X axis) is `InertialX`; the README gives the effect of the choice on every paper
-//! case. Both move root points off the symmetry plane (the pitched trailing edge or
-//! the cambered section rotates about the hinge), which leaves the root segments
-//! unpaired with their images: a close vortex pair forms and the root wake goes
-//! chaotic (DESIGN.md §3, "two pitfalls"). So the root column is pinned to Y = 0
-//! after the rotation (`pin_root`), keeping it on the plane a body would occupy; the
-//! projection is linear, so it is differentiable like the rest.
+//! X axis) is `InertialX`; docs/paper-results.md ("What each reading changes") gives
+//! the effect of the choice on every paper case. Both move root points off the
+//! symmetry plane (the pitched trailing edge or the cambered section rotates about the
+//! hinge), which leaves the root segments unpaired with their images: a close vortex
+//! pair forms and the root wake goes chaotic (docs/method.md, "The root on the
+//! symmetry plane"). So the root column is pinned to Y = 0 after the rotation
+//! ([`nodes_to_world`]), keeping it on the plane a body would occupy; the projection
+//! is linear, so it is differentiable like the rest.
 
 use super::params::{FlapAxis, Motion};
 use super::real::Real;

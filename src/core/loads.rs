@@ -21,7 +21,7 @@
 //! `P = −Σ b c p (V_f·s)` with `p = ρ [ |V| ΔΓ / c + dΓ̄/dt ]` (so `L = p b c cos α`).
 //! Eq 9 charges the full normal force with no leading-edge suction while the drag
 //! term of Eq 8 assumes suction; at k = 0.75 the two differ by a factor of about two
-//! (see the README). Both are computed every step; the case chooses which is `C_P`.
+//! (docs/method.md, "The choices the paper leaves open"). Both are computed every step; the case chooses which is `C_P`.
 
 use super::real::Real;
 use super::vec3::Vec3;

@@ -3,7 +3,7 @@
 //! With `s = 2 y_o / b`, twist shapes `T1(s)`, `T2(s)` and bend shapes `B1(s)`,
 //! `B2(s)` (polynomials from the case; defaults `T1 = s`, `T2 = B2 = P2(s) = 12 s⁴ −
 //! 28 s³ + 15 s²`, `B1 = s²`: the tip moves by δ1, as `B2`'s tip moves by δ2; the
-//! printed `δ1 (y_o/b)²` would be `s²/4`, see the README's choices for the evidence):
+//! printed `δ1 (y_o/b)²` would be `s²/4`, see docs/method.md, "The choices the paper leaves open", for the evidence):
 //!
 //! ```text
 //! x = x_le + x_o [cos(θ1 T1) + cos(θ2 T2) − 1]
@@ -84,7 +84,7 @@ mod tests {
         }
     }
 
-    /// P2 as restated in DESIGN.md: P2(1) = −1, P2(1/2) = +1, P2(0) = 0.
+    /// P2 as in docs/method.md, "Morphing modes and P2": P2(1) = −1, P2(1/2) = +1, P2(0) = 0.
     #[test]
     fn p2_values() {
         let p2 = ModeShape { coefficients: vec![0.0, 0.0, 15.0, -28.0, 12.0] };

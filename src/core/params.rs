@@ -70,7 +70,7 @@ pub enum LastRing {
     TrailingEdge,
 }
 
-/// Which axis the wing flaps about (DESIGN.md §3 names both readings).
+/// Which axis the wing flaps about (docs/method.md, "Flapping axis: two readings").
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FlapAxis {
     /// Pitch by the root pitch about the root leading edge, then flap about the

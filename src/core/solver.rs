@@ -1,4 +1,4 @@
-//! The time march (DESIGN.md §3 "Per step"): geometry, shedding, the influence
+//! The time march (docs/design.md, "One time step"): geometry, shedding, the influence
 //! system, loads, roll-up.
 //!
 //! Per step `i ≥ 1`, in this order:

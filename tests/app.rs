@@ -1,6 +1,9 @@
 #![allow(clippy::expect_used)]
 //! The whole window (panels, worker, 3D view) driven headless by egui_kittest on a
-//! software wgpu adapter.
+//! software wgpu adapter. Where none can be had the tests say on stderr that they were
+//! skipped and pass, unless `FLAPWING_REQUIRE_ADAPTER=1` (as `.ci/run` sets).
+
+mod common;
 
 use eframe::egui;
 use egui_kittest::Harness;
@@ -43,6 +46,9 @@ fn state(app: &App) -> Option<RunState> {
 
 #[test]
 fn the_window_runs_the_case_and_shows_the_means() {
+    if !common::has_adapter("the_window_runs_the_case_and_shows_the_means") {
+        return;
+    }
     let mut h = harness();
     until(&mut h, "the run to finish", |a| state(a) == Some(RunState::Done));
     h.step();
@@ -56,6 +62,9 @@ fn the_window_runs_the_case_and_shows_the_means() {
 
 #[test]
 fn pause_reaches_the_worker_and_run_resumes() {
+    if !common::has_adapter("pause_reaches_the_worker_and_run_resumes") {
+        return;
+    }
     let mut h = harness();
     let mut case = coarse();
     case.time.periods = 30.0; // long enough to pause mid-run
@@ -70,6 +79,9 @@ fn pause_reaches_the_worker_and_run_resumes() {
 
 #[test]
 fn a_parameter_edit_in_the_window_starts_a_new_run() {
+    if !common::has_adapter("a_parameter_edit_in_the_window_starts_a_new_run") {
+        return;
+    }
     let mut h = harness();
     until(&mut h, "the first run", |a| state(a) == Some(RunState::Done));
     let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("reduced frequency field");
@@ -82,6 +94,9 @@ fn a_parameter_edit_in_the_window_starts_a_new_run() {
 
 #[test]
 fn a_solver_failure_is_shown_and_the_window_and_design_live_on() {
+    if !common::has_adapter("a_solver_failure_is_shown_and_the_window_and_design_live_on") {
+        return;
+    }
     let mut h = harness();
     until(&mut h, "the first run", |a| state(a) == Some(RunState::Done));
     let mut bad = coarse();

@@ -3,6 +3,10 @@
 //!
 //! Image tolerances live in one place ([`GOLDEN`]): software rasterizers (llvmpipe,
 //! lavapipe) and versions differ in edge pixels and rounding, not in what is drawn.
+//! The tests that draw are skipped where no adapter can be had (they say so on
+//! stderr), unless `FLAPWING_REQUIRE_ADAPTER=1` (as `.ci/run` sets).
+
+mod common;
 
 use flapwing::case::Case;
 use flapwing::core::solver::Simulation;
@@ -71,6 +75,9 @@ fn coloured(img: &image::RgbaImage) -> (usize, usize) {
 
 #[test]
 fn the_scene_draws_wing_wake_grid_in_colour() {
+    if !common::has_adapter("the_scene_draws_wing_wake_grid_in_colour") {
+        return;
+    }
     let img = draw(&last_frame(), (320, 200));
     assert_eq!(img.dimensions(), (320, 200));
     let c = coverage(&img);
@@ -109,6 +116,9 @@ fn check_golden(img: &image::RgbaImage, name: &str) {
 
 #[test]
 fn golden_images_of_the_coarse_case() {
+    if !common::has_adapter("golden_images_of_the_coarse_case") {
+        return;
+    }
     let frame = last_frame();
     check_golden(&draw(&frame, (240, 160)), "coarse-last.png");
     let mut first = Simulation::new(coarse().resolve().expect("resolve"));
@@ -124,6 +134,9 @@ fn flapwing(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn render_cli_writes_frames_and_a_manifest() {
+    if !common::has_adapter("render_cli_writes_frames_and_a_manifest") {
+        return;
+    }
     let dir = tempfile::tempdir().expect("tmp");
     let case = dir.path().join("coarse.toml");
     std::fs::write(&case, coarse().to_toml_string()).expect("write case");

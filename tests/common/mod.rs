@@ -60,3 +60,18 @@ pub fn skip_without(what: &str, why: &str, install: &str, require: &str) -> bool
     let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
     true
 }
+
+/// Whether a graphics adapter (software Vulkan or GL included) can be had; where none
+/// can, the test needing it is skipped by [`skip_without`] (`FLAPWING_REQUIRE_ADAPTER=1`
+/// makes that a failure, as `.ci/run` sets).
+pub fn has_adapter(what: &str) -> bool {
+    match flapwing::render::headless_device() {
+        Ok(_) => true,
+        Err(e) => !skip_without(
+            what,
+            &e.to_string(),
+            "`apt-get install -y mesa-vulkan-drivers` (as root)",
+            "FLAPWING_REQUIRE_ADAPTER",
+        ),
+    }
+}

@@ -609,26 +609,6 @@ pub struct StudyRow {
     pub error: Option<String>,
 }
 
-/// The shipped cases of Tables 2 and 3, rows 1–6.
-const TABLE_CASES: [[&str; 6]; 2] = [
-    [
-        include_str!("../assets/cases/table2-row1.toml"),
-        include_str!("../assets/cases/table2-row2.toml"),
-        include_str!("../assets/cases/table2-row3.toml"),
-        include_str!("../assets/cases/table2-row4.toml"),
-        include_str!("../assets/cases/table2-row5.toml"),
-        include_str!("../assets/cases/table2-row6.toml"),
-    ],
-    [
-        include_str!("../assets/cases/table3-row1.toml"),
-        include_str!("../assets/cases/table3-row2.toml"),
-        include_str!("../assets/cases/table3-row3.toml"),
-        include_str!("../assets/cases/table3-row4.toml"),
-        include_str!("../assets/cases/table3-row5.toml"),
-        include_str!("../assets/cases/table3-row6.toml"),
-    ],
-];
-
 /// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
 /// from its case with the schedules of the earlier optima carried in (the latest
 /// optimum of each mode; sinusoids sampled into spline knots). Writes
@@ -641,10 +621,12 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
         if !(1..=6).contains(&r) {
             bail!("--rows: row {r} does not exist (1..=6)");
         }
-        // The shipped cases are built into the binary, so an installed `flapwing` runs
-        // the study anywhere; the path names them in messages and summaries.
+        // The shipped cases are built into the binary (`crate::cases`), so an installed
+        // `flapwing` runs the study anywhere; the path names them in messages and
+        // summaries.
         let path = PathBuf::from(format!("assets/cases/table{table}-row{r}.toml"));
-        let text = TABLE_CASES[usize::from(table) - 2][r - 1];
+        let text = crate::cases::shipped(&format!("table{table}-row{r}"))
+            .with_context(|| format!("{}: not a shipped case", path.display()))?;
         let mut case = Case::from_toml_str(text, &path.display().to_string(), &[])?;
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
         let row_dir = dir.join(format!("row{r}"));

@@ -643,8 +643,6 @@ pub fn optimize_with(
     // NLopt reads a limit of 0 as none; at least the start is evaluated.
     let limit = max_evals.max(1) as usize;
     let result = slsqp::minimize(objective, &y0, &bounds, &cons, (), limit, Some(tolerances));
-    drop(cons);
-    drop(rows);
     let st = state.into_inner();
     // NLopt checks ftol and xtol only on completing a line search.
     let (converged, status) = match (&st.test.ended, &result) {

@@ -4,25 +4,21 @@
 //! - [`case`] reads case files (and [`cases`] the shipped ones) into [`core::params::Params`];
 //!   [`core`] is the physics: the time march, the sensitivities and the optimizer (it
 //!   imports no GPU or UI crate).
-//! - [`output`], [`plot`] and [`study`] write what users open; [`app`], [`worker`],
-//!   [`ui`], [`scene`], [`render`] and [`headless`] are the workbench window and its
-//!   headless PNG frames.
+//! - [`output`] writes what users open (files and figures); `gui` (the workbench
+//!   window) and `view` (the scene, the wgpu renderer, headless PNG frames) come with
+//!   the default feature `gui`. The subcommands live in the binary (`src/commands/`).
 //! - The repository's `docs/` has the rest: `cli.md`, `case-file.md`, `workbench.md`,
 //!   `method.md`, `paper-results.md`, `performance.md` and `design.md` (the layers,
 //!   the threading, the data flow and the error policy).
 
-pub mod app;
 pub mod case;
 pub mod cases;
 pub mod core;
-pub mod headless;
+#[cfg(feature = "gui")]
+pub mod gui;
 pub mod output;
-pub mod plot;
-pub mod render;
-pub mod scene;
-pub mod study;
-pub mod ui;
-pub mod worker;
+#[cfg(feature = "gui")]
+pub mod view;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]

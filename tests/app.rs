@@ -1,4 +1,5 @@
 #![allow(clippy::expect_used)]
+#![cfg(feature = "gui")]
 //! The whole window (panels, worker, 3D view) driven headless by egui_kittest on a
 //! software wgpu adapter. Where none can be had the tests say on stderr that they were
 //! skipped and pass, unless `FLAPWING_REQUIRE_ADAPTER=1` (as `.ci/run` sets).
@@ -8,9 +9,9 @@ mod common;
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use flapwing::app::{App, Options};
 use flapwing::case::Case;
-use flapwing::worker::RunState;
+use flapwing::gui::app::{App, Options};
+use flapwing::gui::worker::RunState;
 use std::time::{Duration, Instant};
 
 fn coarse() -> Case {

@@ -195,7 +195,7 @@ fn optimize_writes_a_runnable_optimum() {
     // Baseline and optimum both drawn in every panel of the loads (three panels in a
     // row) and of the normal force (two by two; this half-period window has the
     // instants t/T = 0, 1/4, 1/2 only, so three panels): pixels of the first two
-    // series colours (src/plot.rs COLOURS: blue, red), more of each in a panel than
+    // series colours (src/output/plot.rs COLOURS: blue, red), more of each in a panel than
     // its legend's sample line alone has (about 20).
     for (name, cols, rows, panels) in [("loads.png", 3, 1, 3), ("normal_force.png", 2, 2, 3)] {
         let img = image::open(out.join(name)).expect("figure").to_rgb8();

@@ -1,4 +1,5 @@
 #![allow(clippy::expect_used)]
+#![cfg(feature = "gui")]
 //! The scene shader, the offscreen renderer and `flapwing render`.
 //!
 //! Image tolerances live in one place ([`GOLDEN`]): software rasterizers (llvmpipe,
@@ -10,8 +11,8 @@ mod common;
 
 use flapwing::case::Case;
 use flapwing::core::solver::Simulation;
-use flapwing::render::{Camera, Renderer, SHADER, Target, headless_device};
-use flapwing::scene::{Frame, Mesh, Scales};
+use flapwing::view::render::{Camera, Renderer, SHADER, Target, headless_device};
+use flapwing::view::scene::{Frame, Mesh, Scales};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -61,7 +62,7 @@ fn draw(frame: &Frame, size: (u32, u32)) -> image::RgbaImage {
 
 /// Pixels that are not the background.
 fn coverage(img: &image::RgbaImage) -> f64 {
-    let bg = flapwing::render::BACKGROUND.map(|c| (c * 255.0).round() as i32);
+    let bg = flapwing::view::render::BACKGROUND.map(|c| (c * 255.0).round() as i32);
     let n = img.pixels().filter(|p| (0..3).any(|k| (p.0[k] as i32 - bg[k]).abs() > 6)).count();
     n as f64 / (img.width() * img.height()) as f64
 }

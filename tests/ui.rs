@@ -1,12 +1,13 @@
 #![allow(clippy::expect_used)]
+#![cfg(feature = "gui")]
 //! The panels, driven by egui_kittest: what a user's gesture sends to the worker.
 
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use flapwing::case::Case;
-use flapwing::ui::{self, Action, UiState};
-use flapwing::worker::Command;
+use flapwing::gui::ui::{self, Action, UiState};
+use flapwing::gui::worker::Command;
 
 fn spline_case() -> Case {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");

@@ -1,4 +1,5 @@
 #![allow(clippy::expect_used)]
+#![cfg(feature = "gui")]
 //! The real window: `flapwing gui` under Xvfb (a virtual X display) takes a
 //! screenshot of itself through egui's screenshot command and closes. Needs
 //! `xvfb-run` (Debian packages `xvfb` and `xauth`; `.ci/run` installs them): without

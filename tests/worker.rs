@@ -1,9 +1,10 @@
 #![allow(clippy::expect_used)]
+#![cfg(feature = "gui")]
 //! The solver thread: coalescing, pause/step, failures that leave it alive.
 
 use flapwing::case::Case;
 use flapwing::core::solver::Simulation;
-use flapwing::worker::{Command, Event, RunState, Worker};
+use flapwing::gui::worker::{Command, Event, RunState, Worker};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;

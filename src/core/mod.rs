@@ -27,6 +27,7 @@ pub mod geometry;
 pub mod kinematics;
 pub mod lattice;
 pub mod loads;
+pub mod lu;
 pub mod modes;
 pub mod optimize;
 pub mod params;

@@ -2,13 +2,15 @@
 //!
 //! Every stage of the core is generic over [`Real`], so the same time march runs in
 //! `f64` (production), in the direct method's tangents
-//! ([`crate::core::sensitivity::tangent::Tangent`], which overrides the Biot–Savart
-//! sums with hand-derived derivatives and solves Eq 21 through the value system's
-//! factors) and in `num_dual::Dual64` (forward-mode dual numbers through everything:
+//! ([`crate::core::sensitivity::tangent::Tangent`]) and in `num_dual::Dual64` (forward-mode dual numbers through everything:
 //! the reference). Monomorphised for `f64`, the generic code compiles to the same
 //! machine code as hand-written `f64` code.
+//!
+//! `Real` is the arithmetic alone. What a scalar does in the Biot–Savart sums
+//! ([`crate::core::biot_savart::Induce`]) and in the dense solve
+//! ([`crate::core::lu::Factor`]) are traits of those stages, so that the tangent can
+//! replace both with its own kernels without this file knowing them.
 
-use crate::core::biot_savart::{Points, Segments, Velocities};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -29,8 +31,6 @@ pub trait Real:
     + MulAssign
     + 'static
 {
-    /// Dense LU factorisation of a square matrix of this scalar.
-    type Lu: DenseLu<Self>;
     /// A constant.
     fn from_f64(v: f64) -> Self;
     /// The value part (the number itself for `f64`, the real part of a dual).
@@ -47,13 +47,6 @@ pub trait Real:
     fn exp(self) -> Self;
     /// Natural logarithm.
     fn ln(self) -> Self;
-    /// Factor a column-major `n x n` matrix; `None` if it is singular.
-    fn factor(a: &[Self], n: usize) -> Option<Self::Lu>;
-
-    /// Whether this scalar is the direct method's tangent: the solver then solves the
-    /// value system once and the tangents through the same factors (Eq 21) instead of
-    /// factoring a matrix of this scalar.
-    const DIRECT: bool = false;
     /// Directions carried by [`Real::tangent`] (0 for `f64`).
     fn directions() -> usize {
         0
@@ -66,40 +59,9 @@ pub trait Real:
     fn from_parts(v: f64, _d: &[f64]) -> Self {
         Self::from_f64(v)
     }
-    /// Add the velocity that `sets` induce at `pts` (see
-    /// [`crate::core::biot_savart::add_induced_sets`]); the tangent overrides it with
-    /// the hand-derived kernel derivatives.
-    fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
-        crate::core::biot_savart::add_induced_sets_generic(sets, pts, core2, out);
-    }
-}
-
-/// A factorised square matrix that solves `A x = b` and `A^T x = b` in place.
-pub trait DenseLu<T> {
-    /// Overwrite `b` with the solution of `A x = b`.
-    fn solve_in_place(&self, b: &mut [T]);
-    /// Overwrite `b` with the solution of `A^T x = b` (for an adjoint).
-    fn solve_transpose_in_place(&self, b: &mut [T]);
-}
-
-/// faer's partial-pivoting LU of an `f64` matrix.
-pub struct FaerLu(faer::linalg::solvers::PartialPivLu<f64>);
-
-impl DenseLu<f64> for FaerLu {
-    fn solve_in_place(&self, b: &mut [f64]) {
-        use faer::linalg::solvers::Solve;
-        let n = b.len();
-        self.0.solve_in_place(faer::MatMut::from_column_major_slice_mut(b, n, 1));
-    }
-    fn solve_transpose_in_place(&self, b: &mut [f64]) {
-        use faer::linalg::solvers::Solve;
-        let n = b.len();
-        self.0.solve_transpose_in_place(faer::MatMut::from_column_major_slice_mut(b, n, 1));
-    }
 }
 
 impl Real for f64 {
-    type Lu = FaerLu;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v
@@ -132,24 +94,12 @@ impl Real for f64 {
     fn ln(self) -> Self {
         f64::ln(self)
     }
-    fn factor(a: &[f64], n: usize) -> Option<FaerLu> {
-        let m = faer::MatRef::from_column_major_slice(a, n, n);
-        let lu = m.partial_piv_lu();
-        // A zero (or non-finite) pivot means the lattice is degenerate.
-        let u = lu.U();
-        let ok = (0..n).all(|i| {
-            let d = u[(i, i)];
-            d.is_finite() && d != 0.0
-        });
-        ok.then_some(FaerLu(lu))
-    }
 }
 
 /// Forward-mode dual numbers (one derivative direction): the whole simulation run in
 /// `Dual64` carries the exact derivative of every quantity with respect to the seeded
 /// input, to machine precision (the reference for the hand-derived sensitivities).
 impl Real for num_dual::Dual64 {
-    type Lu = GaussLu<num_dual::Dual64>;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         num_dual::Dual64::from_re(v)
@@ -181,152 +131,5 @@ impl Real for num_dual::Dual64 {
     #[inline(always)]
     fn ln(self) -> Self {
         num_dual::DualNum::ln(&self)
-    }
-    fn factor(a: &[Self], n: usize) -> Option<Self::Lu> {
-        GaussLu::new(a, n)
-    }
-}
-
-/// LU with partial pivoting (on the value parts) for any [`Real`]: `P A = L U`.
-/// faer's LU needs a field of its own; this one serves the dual numbers.
-#[derive(Clone, Debug)]
-pub struct GaussLu<T> {
-    n: usize,
-    /// Column-major L (unit, below the diagonal) and U (on and above).
-    lu: Vec<T>,
-    /// Row `k` of `P A` is row `perm[k]` of `A`.
-    perm: Vec<usize>,
-}
-
-impl<T: Real> GaussLu<T> {
-    /// Factor the column-major `n x n` matrix `a`; `None` on a zero pivot.
-    pub fn new(a: &[T], n: usize) -> Option<Self> {
-        let mut lu = a.to_vec();
-        let mut perm: Vec<usize> = (0..n).collect();
-        let at = |r: usize, c: usize| r + c * n;
-        for k in 0..n {
-            let p = (k..n).max_by(|&i, &j| lu[at(i, k)].value().abs().total_cmp(&lu[at(j, k)].value().abs()))?;
-            let pivot = lu[at(p, k)];
-            if pivot.value() == 0.0 || !pivot.value().is_finite() {
-                return None;
-            }
-            if p != k {
-                for c in 0..n {
-                    lu.swap(at(p, c), at(k, c));
-                }
-                perm.swap(p, k);
-            }
-            for r in k + 1..n {
-                let f = lu[at(r, k)] / pivot;
-                lu[at(r, k)] = f;
-                for c in k + 1..n {
-                    let u = lu[at(k, c)];
-                    lu[at(r, c)] -= f * u;
-                }
-            }
-        }
-        Some(Self { n, lu, perm })
-    }
-}
-
-impl<T: Real> DenseLu<T> for GaussLu<T> {
-    fn solve_in_place(&self, b: &mut [T]) {
-        let n = self.n;
-        let at = |r: usize, c: usize| r + c * n;
-        let mut y: Vec<T> = self.perm.iter().map(|&p| b[p]).collect();
-        for r in 0..n {
-            for c in 0..r {
-                let l = self.lu[at(r, c)];
-                let yc = y[c];
-                y[r] -= l * yc;
-            }
-        }
-        for r in (0..n).rev() {
-            for c in r + 1..n {
-                let u = self.lu[at(r, c)];
-                let yc = y[c];
-                y[r] -= u * yc;
-            }
-            y[r] = y[r] / self.lu[at(r, r)];
-        }
-        b.copy_from_slice(&y);
-    }
-    fn solve_transpose_in_place(&self, b: &mut [T]) {
-        // A^T x = b with P A = L U: U^T L^T (P x) = b.
-        let n = self.n;
-        let at = |r: usize, c: usize| r + c * n;
-        let mut z = b.to_vec();
-        for r in 0..n {
-            for c in 0..r {
-                let u = self.lu[at(c, r)];
-                let zc = z[c];
-                z[r] -= u * zc;
-            }
-            z[r] = z[r] / self.lu[at(r, r)];
-        }
-        for r in (0..n).rev() {
-            for c in r + 1..n {
-                let l = self.lu[at(c, r)];
-                let zc = z[c];
-                z[r] -= l * zc;
-            }
-        }
-        for (k, &p) in self.perm.iter().enumerate() {
-            b[p] = z[k];
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn matrix(n: usize) -> Vec<f64> {
-        // Diagonally weak, so pivoting matters.
-        (0..n * n).map(|k| ((k * 7919 % 101) as f64 / 50.0 - 1.0) + if k % (n + 1) == 0 { 0.1 } else { 0.0 }).collect()
-    }
-
-    /// The generic LU reconstructs: A x = b and A^T x = b hold to roundoff, and it
-    /// agrees with faer's.
-    #[test]
-    fn gauss_lu_solves_and_transposes() {
-        let n = 9;
-        let a = matrix(n);
-        let b: Vec<f64> = (0..n).map(|k| (k as f64).sin()).collect();
-        let lu = GaussLu::new(&a, n).expect("regular");
-        let (mut x, mut xt) = (b.clone(), b.clone());
-        lu.solve_in_place(&mut x);
-        lu.solve_transpose_in_place(&mut xt);
-        for r in 0..n {
-            let ax: f64 = (0..n).map(|c| a[r + c * n] * x[c]).sum();
-            let atx: f64 = (0..n).map(|c| a[c + r * n] * xt[c]).sum();
-            assert!((ax - b[r]).abs() < 1e-12 && (atx - b[r]).abs() < 1e-12, "row {r}: {ax} {atx} vs {}", b[r]);
-        }
-        let faer = f64::factor(&a, n).expect("regular");
-        let mut y = b.clone();
-        faer.solve_in_place(&mut y);
-        for k in 0..n {
-            assert!((y[k] - x[k]).abs() < 1e-11);
-        }
-    }
-
-    /// Dual numbers through the LU: d/ds of the solution of (A + s E) x = b at s = 0 is
-    /// −A⁻¹ E x, checked against the dual part.
-    #[test]
-    fn dual_lu_differentiates_the_solve() {
-        use num_dual::Dual64;
-        let n = 6;
-        let a = matrix(n);
-        let e: Vec<f64> = (0..n * n).map(|k| ((k * 31 % 17) as f64) / 17.0).collect();
-        let b: Vec<f64> = (0..n).map(|k| 1.0 + k as f64).collect();
-        let ad: Vec<Dual64> = a.iter().zip(&e).map(|(&a, &e)| Dual64::new(a, e)).collect();
-        let mut xd: Vec<Dual64> = b.iter().map(|&v| Dual64::from_re(v)).collect();
-        GaussLu::new(&ad, n).expect("regular").solve_in_place(&mut xd);
-        let x: Vec<f64> = xd.iter().map(|v| v.re).collect();
-        let mut rhs: Vec<f64> = (0..n).map(|r| -(0..n).map(|c| e[r + c * n] * x[c]).sum::<f64>()).collect();
-        f64::factor(&a, n).expect("regular").solve_in_place(&mut rhs);
-        for k in 0..n {
-            assert!((xd[k].eps - rhs[k]).abs() < 1e-10 * (1.0 + rhs[k].abs()), "{k}: {} vs {}", xd[k].eps, rhs[k]);
-        }
     }
 }

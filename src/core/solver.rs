@@ -9,7 +9,7 @@
 //!    normal `s_m` of collocation point `m` induced by unit ring `n` and its image,
 //!    `L_m = s_m · (X_c^i − X_c^{i−1}) / Δt` (the surface's own velocity: flight,
 //!    flapping and morphing; no separate freestream), the wake taken just after
-//!    shedding; one LU per step (`Real::factor`);
+//!    shedding; one LU per step (`Factor::factor`);
 //! 4. loads (Eqs 5, 7–10, 34), see `loads`;
 //! 5. roll-up (Eqs 11–12): every free wake corner moves by Δt times the velocity that
 //!    wing and wake induce at the new circulation.
@@ -17,16 +17,24 @@
 //! Step 0 is geometry only, Γ = 0 (an impulsive start). The state after every step is
 //! readable through the accessors, so a GUI can draw the run while it is computed.
 
-use super::biot_savart::{Points, Segments, Velocities, add_induced, add_induced_sets, segment_velocity};
+use super::biot_savart::{Induce, Points, Segments, Velocities, add_induced, add_induced_sets, segment_velocity};
 use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
 use super::lattice::{Lattice, full_span, push_lattice_segments};
 use super::loads::{Means, PanelInputs, StepLoads, ks, paper_panel};
+use super::lu::DenseLu;
+use super::lu::Factor;
 use super::modes::{coordinates, morph_into};
 use super::params::{ForceModel, Params, PowerModel};
-use super::real::{DenseLu, Real};
 use super::vec3::Vec3;
 use super::wake::Wake;
+
+/// What the time march needs of its scalar: the arithmetic ([`Real`](super::real::Real)), the
+/// Biot–Savart sums ([`Induce`]) and the dense solve ([`Factor`]); `f64`, the dual
+/// numbers and the direct method's tangent all have it.
+pub trait Scalar: Induce + Factor {}
+
+impl<T: Induce + Factor> Scalar for T {}
 
 /// Why a run stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -104,7 +112,7 @@ default_without_bound!(Scratch {
 
 /// A running simulation.
 #[derive(Debug)]
-pub struct Simulation<T: Real> {
+pub struct Simulation<T: Scalar> {
     params: Params<T>,
     body: BodyMesh,
     dt_s: f64,
@@ -128,7 +136,7 @@ pub struct Simulation<T: Real> {
     scratch: Scratch<T>,
 }
 
-impl<T: Real> Simulation<T> {
+impl<T: Scalar> Simulation<T> {
     /// Set up step 0 (geometry only, Γ = 0).
     pub fn new(params: Params<T>) -> Self {
         Self::start(params, Vec::new())
@@ -474,7 +482,7 @@ impl<T: Real> Simulation<T> {
 /// `C1` of Eq 4, column-major: entry `(m, p)` is the velocity along normal `m` that
 /// unit ring `p` (and its image) induces at collocation point `m`. Columns are
 /// independent, so they are computed in parallel.
-fn influence_matrix<T: Real>(lat: &Lattice<T>, mirror: bool, core2: T, matrix: &mut Vec<T>) {
+fn influence_matrix<T: Scalar>(lat: &Lattice<T>, mirror: bool, core2: T, matrix: &mut Vec<T>) {
     use rayon::prelude::*;
     let n = lat.panels();
     matrix.clear();
@@ -505,7 +513,7 @@ fn influence_matrix<T: Real>(lat: &Lattice<T>, mirror: bool, core2: T, matrix: &
 /// point `m` (the same segments, images and guard core as `C1`; the kernel's tangent
 /// is the hand-derived one, and the normals' tangents come from the rings'). Returns
 /// `None` on a singular matrix; `rhs` holds Γ on return.
-fn direct_solve<T: Real>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, rhs: &mut [T]) -> Option<()> {
+fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, rhs: &mut [T]) -> Option<()> {
     let n = lat.panels();
     let value = |x: &[Vec3<T>]| x.iter().map(|p| Vec3::new(p.x.value(), p.y.value(), p.z.value())).collect();
     let vlat = Lattice::<f64> {
@@ -552,7 +560,7 @@ fn direct_solve<T: Real>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Poin
 }
 
 /// Panel span and chord from body-frame nodes (mean of opposite edges, m).
-fn panel_dimensions<T: Real>(nodes: &[Vec3<T>], rows: usize, cols: usize, span: &mut Vec<T>, chord: &mut Vec<T>) {
+fn panel_dimensions<T: Scalar>(nodes: &[Vec3<T>], rows: usize, cols: usize, span: &mut Vec<T>, chord: &mut Vec<T>) {
     let at = |i: usize, j: usize| nodes[i * cols + j];
     let half = T::from_f64(0.5);
     span.clear();
@@ -570,7 +578,7 @@ fn panel_dimensions<T: Real>(nodes: &[Vec3<T>], rows: usize, cols: usize, span: 
 /// the fluid velocity relative to the segment's midpoint; plus `ρ dΓ/dt A n` per ring.
 /// `cores`: the bound vortices' guard and the wake core (radius², m²). Returns the
 /// force (N) and the force-based power (W).
-fn kutta_joukowski<T: Real>(
+fn kutta_joukowski<T: Scalar>(
     s: &mut Scratch<T>,
     cur: &Frame<T>,
     prev: &Frame<T>,

@@ -64,8 +64,9 @@ pub fn skip_without(what: &str, why: &str, install: &str, require: &str) -> bool
 /// Whether a graphics adapter (software Vulkan or GL included) can be had; where none
 /// can, the test needing it is skipped by [`skip_without`] (`FLAPWING_REQUIRE_ADAPTER=1`
 /// makes that a failure, as `.ci/run` sets).
+#[cfg(feature = "gui")]
 pub fn has_adapter(what: &str) -> bool {
-    match flapwing::render::headless_device() {
+    match flapwing::view::render::headless_device() {
         Ok(_) => true,
         Err(e) => !skip_without(
             what,

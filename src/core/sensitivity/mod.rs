@@ -116,7 +116,7 @@ struct Outputs {
 }
 
 /// Run `p`; the outputs' values and their `pick`ed parts (the tangents of a dual run).
-fn outputs<T: super::real::Real>(p: Params<T>, pick: impl Fn(T) -> f64) -> Result<(Outputs, Outputs), SolveError> {
+fn outputs<T: super::solver::Scalar>(p: Params<T>, pick: impl Fn(T) -> f64) -> Result<(Outputs, Outputs), SolveError> {
     let chord = p.wing.root_chord_m;
     let mut sim = Simulation::new(p);
     let m: Means<T> = sim.run()?;

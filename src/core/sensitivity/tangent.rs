@@ -14,8 +14,9 @@
 //! solves the value system once with faer's LU and reuses the factors for all `N`
 //! right-hand sides (see `solver::direct_solve`).
 
-use crate::core::biot_savart::{Points, Segments, Velocities, add_induced_tangent};
-use crate::core::real::{GaussLu, Real};
+use crate::core::biot_savart::{Induce, Points, Segments, Velocities, add_induced_tangent};
+use crate::core::lu::{Factor, GaussLu};
+use crate::core::real::Real;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A value with `N` directional derivatives.
@@ -127,8 +128,6 @@ impl<const N: usize> MulAssign for Tangent<N> {
 }
 
 impl<const N: usize> Real for Tangent<N> {
-    type Lu = GaussLu<Self>;
-    const DIRECT: bool = true;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         Self::constant(v)
@@ -169,9 +168,6 @@ impl<const N: usize> Real for Tangent<N> {
     fn ln(self) -> Self {
         self.chain(self.v.ln(), 1.0 / self.v)
     }
-    fn factor(a: &[Self], n: usize) -> Option<Self::Lu> {
-        GaussLu::new(a, n)
-    }
     fn directions() -> usize {
         N
     }
@@ -183,10 +179,24 @@ impl<const N: usize> Real for Tangent<N> {
         t.d.copy_from_slice(d);
         t
     }
+}
+
+/// The direct method's Biot–Savart sums: the hand-derived kernel.
+impl<const N: usize> Induce for Tangent<N> {
     fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
         // The core radius is a constant of the case, never a design variable.
         debug_assert!(core2.d.iter().all(|x| *x == 0.0), "the vortex core carries a tangent");
         add_induced_tangent(sets, pts, core2.v, out);
+    }
+}
+
+/// The direct method solves the value system once and the tangents through its
+/// factors (Eq 21); a matrix of tangents is factored only by the generic LU.
+impl<const N: usize> Factor for Tangent<N> {
+    type Lu = GaussLu<Self>;
+    const DIRECT: bool = true;
+    fn factor(a: &[Self], n: usize) -> Option<Self::Lu> {
+        GaussLu::new(a, n)
     }
 }
 

@@ -7,7 +7,7 @@
 //! stays in view and its wake streams away towards +X. Symmetric cases are mirrored to
 //! the full span.
 
-use crate::core::real::Real;
+use crate::core::solver::Scalar;
 use crate::core::solver::Simulation;
 
 /// One computed step, ready to draw (full span, body-following frame, metres).
@@ -38,7 +38,7 @@ pub struct Frame {
 impl Frame {
     /// The wing's ΔCp per panel (full span, as [`Frame::wing_dcp`]) at the current
     /// step, without the rest of a frame (the wake's copy).
-    pub fn wing_dcp_of<T: Real>(sim: &Simulation<T>) -> Vec<f32> {
+    pub fn wing_dcp_of<T: Scalar>(sim: &Simulation<T>) -> Vec<f32> {
         let p = sim.params();
         let q = p.dynamic_pressure_pa();
         let dcp: Vec<f32> = sim.pressure().iter().map(|x| (x.value() / q) as f32).collect();
@@ -46,7 +46,7 @@ impl Frame {
     }
 
     /// Capture the simulation's last step.
-    pub fn capture<T: Real>(sim: &Simulation<T>) -> Self {
+    pub fn capture<T: Scalar>(sim: &Simulation<T>) -> Self {
         let p = sim.params();
         let step = sim.step();
         let loads = &sim.history()[step];

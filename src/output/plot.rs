@@ -4,7 +4,6 @@
 
 use anyhow::{Context, Result, anyhow};
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -133,7 +132,9 @@ pub fn figure(path: &Path, panels: &[Panel], cols: usize, panel_size: (u32, u32)
 /// bar per `(name, magnitude)` on the diverging map, `+m` at the top, 0, `−m` at the
 /// bottom; and `caption` (the time) at the top left. Bars and text are drawn over
 /// the frame; an image too small for them is left as it is.
+#[cfg(feature = "gui")]
 pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &str) -> Result<()> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
     let (w, h) = img.dimensions();
     // 140 pixels tall as in the window, shorter in a small frame.
     let (bar_h, step) = ((h as i32 - 60).min(140), 62i32);
@@ -158,7 +159,7 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &
             let n = 32;
             for k in 0..n {
                 let v = 1.0 - 2.0 * (k as f32 + 0.5) / n as f32;
-                let [r, g, b] = crate::scene::diverging(v);
+                let [r, g, b] = crate::view::scene::diverging(v);
                 let c = RGBColor((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
                 let (y0, y1) = (top + bar_h * k / n, top + bar_h * (k + 1) / n);
                 // plotters fills both corners: 14 pixels wide, bar_h / n tall.
@@ -166,9 +167,9 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[(&str, f32)], caption: &
             }
             root.draw_text(name, &text(12, (HPos::Center, VPos::Bottom)), (x + 7, top - 4)).map_err(err)?;
             let label = |s: String, y: i32, v: VPos| root.draw_text(&s, &text(12, (HPos::Left, v)), (x + 17, y));
-            label(format!("+{}", crate::scene::scale_label(*m)), top, VPos::Top).map_err(err)?;
+            label(format!("+{}", crate::view::scene::scale_label(*m)), top, VPos::Top).map_err(err)?;
             label("0".to_string(), top + bar_h / 2, VPos::Center).map_err(err)?;
-            label(format!("-{}", crate::scene::scale_label(*m)), top + bar_h, VPos::Bottom).map_err(err)?;
+            label(format!("-{}", crate::view::scene::scale_label(*m)), top + bar_h, VPos::Bottom).map_err(err)?;
         }
         root.present().map_err(|e| anyhow!("frame legend: {e}"))?;
     }

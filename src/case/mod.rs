@@ -9,6 +9,8 @@
 //! paper fixes one (mesh 6 x 10, 40 steps per period, 1.25 periods, free wake,
 //! symmetry), and a neutral value otherwise (no flapping, no plunge, no morphing).
 
+pub mod edit;
+
 use crate::core::params::{
     Camber, FlapAxis, ForceModel, LastRing, MeshParams, Mode, ModeShape, Morphing, Motion, Params, PowerModel, Spacing,
     TimeParams, WakeParams, Wing,

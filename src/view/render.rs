@@ -1,11 +1,11 @@
-//! wgpu drawing of a [`scene::Mesh`](crate::scene::Mesh) into a texture.
+//! wgpu drawing of a [`scene::Mesh`](crate::view::scene::Mesh) into a texture.
 //!
 //! One [`Renderer::render`] that never touches a window surface: it draws into a
 //! [`Target`] (colour + depth textures). The window shows that colour texture inside
 //! an egui panel (registered as a native egui texture); the headless renderer copies it
 //! back and writes PNG. So both show the same pixels from the same code.
 
-use crate::scene::{Frame, Mesh, Vertex};
+use crate::view::scene::{Frame, Mesh, Vertex};
 use anyhow::{Context, Result, anyhow};
 use glam::{Mat4, Vec3};
 

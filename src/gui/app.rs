@@ -1,5 +1,5 @@
 //! The window: eframe (winit + egui + egui-wgpu) around the panels of [`ui`], the
-//! solver thread of [`worker`](crate::worker) and the 3D scene of [`render`](crate::render).
+//! solver thread of [`worker`](crate::gui::worker) and the 3D scene of [`render`](crate::view::render).
 //!
 //! Each frame: read the worker's events and newest snapshot, draw the panels (they
 //! return actions), carry out the actions, and draw the scene into a texture that the
@@ -7,12 +7,12 @@
 //! step, the camera, the panel's size), so a paused window costs nothing.
 
 use crate::case::Case;
-use crate::headless::{encode_png, frame_png};
+use crate::gui::ui::{self, Action, UiState};
+use crate::gui::worker::{Command, Event, RunState, Snapshot, Worker};
 use crate::output;
-use crate::render::{Camera, Renderer, Target};
-use crate::scene::{Frame, Mesh, Scales, diverging, scale_label};
-use crate::ui::{self, Action, UiState};
-use crate::worker::{Command, Event, RunState, Snapshot, Worker};
+use crate::view::headless::{encode_png, frame_png};
+use crate::view::render::{Camera, Renderer, Target};
+use crate::view::scene::{Frame, Mesh, Scales, diverging, scale_label};
 use anyhow::{Context, Result};
 use eframe::egui;
 use eframe::egui_wgpu;
@@ -660,6 +660,6 @@ pub fn run(case: Case, path: &str, options: Options) -> Result<()> {
 fn window_size() -> [f32; 2] {
     std::env::var("FLAPWING_WINDOW")
         .ok()
-        .and_then(|s| crate::headless::parse_size(&s).ok())
+        .and_then(|s| crate::view::headless::parse_size(&s).ok())
         .map_or([1280.0, 800.0], |(w, h)| [w as f32, h as f32])
 }

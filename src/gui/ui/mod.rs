@@ -10,7 +10,7 @@
 use crate::case::Case;
 use crate::core::schedule::periodic_spline_weights;
 use crate::core::sensitivity::Gradients;
-use crate::worker::{Command, RunState, Snapshot};
+use crate::gui::worker::{Command, RunState, Snapshot};
 use eframe::egui;
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 use std::path::PathBuf;
@@ -292,8 +292,11 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
                 }
                 Kind::Spline => {
                     // Start from the sinusoid's samples (or zero): the shape stays.
-                    *knots =
-                        Some(crate::study::sinusoid_knots(amp.unwrap_or(0.0), phase.unwrap_or(0.0), DEFAULT_KNOTS));
+                    *knots = Some(crate::case::edit::sinusoid_knots(
+                        amp.unwrap_or(0.0),
+                        phase.unwrap_or(0.0),
+                        DEFAULT_KNOTS,
+                    ));
                     *amp = None;
                     *phase = None;
                 }
@@ -592,7 +595,7 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
         }
     });
     let x_axis = st.x_axis;
-    let xs = |r: &crate::worker::LoadRow| if x_axis == XAxis::Time { r.t_over_t } else { r.flap_deg };
+    let xs = |r: &crate::gui::worker::LoadRow| if x_axis == XAxis::Time { r.t_over_t } else { r.flap_deg };
     egui_plot::Plot::new("loads")
         .legend(egui_plot::Legend::default())
         .x_axis_label(if x_axis == XAxis::Time { "t/T" } else { "flapping angle (deg)" })
@@ -603,7 +606,7 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
             // Step 0 has no loads (Γ = 0): start at step 1.
             let rows = s.history.get(1..).unwrap_or(&[]);
             for (name, f) in [
-                ("CL", (|r: &crate::worker::LoadRow| r.cl) as fn(&crate::worker::LoadRow) -> f64),
+                ("CL", (|r: &crate::gui::worker::LoadRow| r.cl) as fn(&crate::gui::worker::LoadRow) -> f64),
                 ("CT", |r| r.ct),
                 ("CP", |r| r.cp),
             ] {

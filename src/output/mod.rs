@@ -1,9 +1,13 @@
-//! Files a user opens: `summary.json`, `history.csv`, VTK PolyData (`.vtp`).
+//! Files a user opens: `summary.json`, `history.csv`, VTK PolyData (`.vtp`), and the
+//! figures ([`plot`] draws them, [`figures`] makes the optimum's).
 //!
 //! Every file is written to a temporary name and renamed, and the summary is written
 //! last, so a folder with a `summary.json` is a complete run.
 
-use crate::core::real::Real;
+pub mod figures;
+pub mod plot;
+
+use crate::core::solver::Scalar;
 use crate::core::solver::Simulation;
 use crate::core::vec3::Vec3;
 use std::io::Write;
@@ -17,7 +21,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// The history as CSV: one row per step.
-pub fn history_csv<T: Real>(sim: &Simulation<T>) -> Result<Vec<u8>, csv::Error> {
+pub fn history_csv<T: Scalar>(sim: &Simulation<T>) -> Result<Vec<u8>, csv::Error> {
     let period = sim.params().period_s();
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(["step", "t_s", "t_over_T", "flap_deg", "CL", "CT", "CP", "CP_force", "CP_pressure", "KS_chords"])?;
@@ -40,7 +44,7 @@ pub fn history_csv<T: Real>(sim: &Simulation<T>) -> Result<Vec<u8>, csv::Error> 
 }
 
 /// A quad lattice as VTK XML PolyData with one cell array.
-pub fn lattice_vtp<T: Real>(corners: &[Vec3<T>], cols: usize, cells: &[(&str, &[T])]) -> Vec<u8> {
+pub fn lattice_vtp<T: Scalar>(corners: &[Vec3<T>], cols: usize, cells: &[(&str, &[T])]) -> Vec<u8> {
     let rows = corners.len().checked_div(cols).unwrap_or(0);
     let quads = rows.saturating_sub(1) * cols.saturating_sub(1);
     let mut s = Vec::new();

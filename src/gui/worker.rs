@@ -15,7 +15,7 @@ use crate::core::loads::Means;
 use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize_until};
 use crate::core::sensitivity::{Gradients, Method, gradients};
 use crate::core::solver::Simulation;
-use crate::scene::Frame;
+use crate::view::scene::Frame;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex};
@@ -473,7 +473,7 @@ impl Solver {
             (self.wake)();
             return;
         };
-        match crate::study::case_at(&case, &problem, &best.x) {
+        match crate::case::edit::case_at(&case, &problem, &best.x) {
             Ok(optimum) => {
                 let _ = self.events.send(Event::Optimized {
                     case: Box::new(optimum.clone()),

@@ -1,5 +1,5 @@
 //! `flapwing render`: run a case and write every K-th step as a PNG, offscreen, with
-//! the window's scene code ([`scene`](crate::scene), [`render`](crate::render)).
+//! the window's scene code ([`scene`](crate::view::scene), [`render`](crate::view::render)).
 //!
 //! The case runs first (the frames are kept, a few MB even for long wakes), then the
 //! camera is fitted to the last frame and the colour scales to all frames, so the
@@ -8,8 +8,8 @@
 use crate::case::Case;
 use crate::core::solver::Simulation;
 use crate::output;
-use crate::render::{Camera, Renderer, Target, headless_device};
-use crate::scene::{Frame, Mesh, Scales};
+use crate::view::render::{Camera, Renderer, Target, headless_device};
+use crate::view::scene::{Frame, Mesh, Scales};
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 use serde::Serialize;
@@ -194,7 +194,7 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
 /// and the window's exported ones.
 pub fn frame_png(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<Vec<u8>> {
     let legend = [("wing \u{394}Cp", scales.dcp), ("wake \u{393}/(U c)", scales.gamma)];
-    crate::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
+    crate::output::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
     encode_png(&img)
 }
 

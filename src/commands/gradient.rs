@@ -1,0 +1,203 @@
+//! `flapwing gradient`: the gradients of the cycle means (and KS) with respect to the
+//! design variables, and with `--modal` the per-step modal sensitivities (Figs 10–12).
+
+use super::open;
+use anyhow::{Context, Result, bail};
+use flapwing::core::params::Params;
+use flapwing::core::sensitivity::{Method, ModalSensitivity, design_variables, gradients};
+use flapwing::core::solver::Simulation;
+use flapwing::output;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `flapwing gradient`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The case: a TOML file, or a shipped case's name (`flapwing cases`).
+    case: PathBuf,
+    /// Override a key by its dotted path (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// `direct` (the direct method, Eqs 14–28: one run carrying every variable's
+    /// tangent), `dual` (forward-mode dual numbers through the whole run, one run per
+    /// variable: the reference) or `fd` (central differences).
+    #[arg(long, default_value = "direct")]
+    method: String,
+    /// Finite-difference step in the variables' units (deg or chords).
+    #[arg(long, default_value_t = 1e-5)]
+    step: f64,
+    /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: the
+    /// direct method seeded per step, one run per mode and 32 steps).
+    #[arg(long)]
+    modal: bool,
+    /// Only these variables (repeatable); default: every scheduled coefficient.
+    #[arg(long = "variable", value_name = "NAME")]
+    variables: Vec<String>,
+    /// Output folder (default: a fresh runs/<case>-gradient-NNN).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Compute the gradients; write `gradient.json` (and with `--modal` the modal
+/// sensitivities and their figures); print a one-line summary.
+pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) -> Result<()> {
+    let (case, path) = open(&case, &set)?;
+    let path = path.as_path();
+    let params = case.resolve()?;
+    let method = match method.as_str() {
+        "direct" => Method::Direct,
+        "dual" => Method::Dual,
+        "fd" if step.is_finite() && step > 0.0 => Method::FiniteDifference { step },
+        "fd" => bail!("--step: must be a positive number, got {step}"),
+        other => bail!("--method: `{other}` is not one of direct, dual, fd"),
+    };
+    let all = design_variables(&params);
+    if all.is_empty() {
+        bail!(
+            "{}: morphing: no mode has a schedule, so there is no design variable; \
+             give one, e.g. --set morphing.twist1.amplitude_deg=0 --set morphing.twist1.phase_deg=90",
+            path.display()
+        );
+    }
+    let names: Vec<&str> = all.iter().map(|v| v.name.as_str()).collect();
+    if let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str())) {
+        bail!("--variable {bad}: no such design variable in {}; it has: {}", path.display(), names.join(", "));
+    }
+    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-gradient"));
+    let started = Instant::now();
+    let g = gradients(&params, method).with_context(|| format!("{}: simulation failed", path.display()))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let keep: Vec<usize> =
+        (0..g.variables.len()).filter(|&k| only.is_empty() || only.contains(&g.variables[k].name)).collect();
+    let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let func = |(value, grad): &(f64, Vec<f64>)| serde_json::json!({ "value": value, "gradient": pick(grad) });
+    let ks: Vec<_> =
+        g.ks.iter()
+            .map(|(step, value, grad)| serde_json::json!({ "step": step, "value": value, "gradient": pick(grad) }))
+            .collect();
+    let json = serde_json::json!({
+        "case": path.display().to_string(),
+        "method": match method {
+            Method::Direct => "direct".to_string(),
+            Method::Dual => "dual".to_string(),
+            Method::FiniteDifference { step } => format!("fd (central, step {step})"),
+        },
+        "design_variables": keep.iter().map(|&k| g.variables[k].name.clone()).collect::<Vec<_>>(),
+        "values": keep.iter().map(|&k| g.variables[k].value).collect::<Vec<_>>(),
+        "functions": {
+            "CL": func(&g.cl), "CT": func(&g.ct), "CP": func(&g.cp), "efficiency": func(&g.efficiency), "KS": ks,
+        },
+        "seconds": seconds,
+    });
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    if modal {
+        write_modal(&params, &dir).with_context(|| format!("{}: modal sensitivity failed", path.display()))?;
+    }
+    let file = dir.join("gradient.json");
+    output::write_atomic(&file, serde_json::to_string_pretty(&json)?.as_bytes())
+        .with_context(|| format!("{}: cannot write", file.display()))?;
+    println!(
+        "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
+        path.display(),
+        keep.len(),
+        g.cl.1[keep[0]],
+        g.ct.1[keep[0]],
+        g.efficiency.1[keep[0]],
+        seconds,
+        file.display()
+    );
+    Ok(())
+}
+
+/// `modal_sensitivity.csv` (Figs 10–11) and `step_sensitivity.csv` (Fig. 12).
+fn write_modal(params: &Params<f64>, dir: &Path) -> Result<()> {
+    let s = flapwing::core::sensitivity::modal_sensitivity(params)?;
+    let spp = params.time.steps_per_period as f64;
+    let from = params.time.average_from;
+    let names = ["twist1", "twist2", "bend1", "bend2"];
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["step", "t_over_T", "cycle_t_over_T", "mode", "dCL", "dCT", "dCP", "defficiency"])?;
+    for (m, name) in names.iter().enumerate() {
+        for (&j, d) in s.steps.iter().zip(&s.d[m]) {
+            let mut row =
+                vec![j.to_string(), format!("{:.6}", j as f64 / spp), format!("{:.6}", (j as f64 - from as f64) / spp)];
+            row.push(name.to_string());
+            row.extend(d.iter().map(|x| format!("{x:.9e}")));
+            w.write_record(&row)?;
+        }
+    }
+    output::write_atomic(&dir.join("modal_sensitivity.csv"), &w.into_inner().map_err(|e| e.into_error())?)?;
+    // Fig. 12: C_L at the middle and the end of the averaged cycle against θ1 at step j.
+    let steps = params.time.steps;
+    let (mid, end) = ((from + steps) / 2, steps);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["step", "cycle_t_over_T", &format!("dCL_step{mid}_dtheta1"), &format!("dCL_step{end}_dtheta1")])?;
+    for (&j, row) in s.steps.iter().zip(&s.dcl_step[0]) {
+        w.write_record(&[
+            j.to_string(),
+            format!("{:.6}", (j as f64 - from as f64) / spp),
+            format!("{:.9e}", row[mid]),
+            format!("{:.9e}", row[end]),
+        ])?;
+    }
+    output::write_atomic(&dir.join("step_sensitivity.csv"), &w.into_inner().map_err(|e| e.into_error())?)?;
+    sensitivity_figures(params, &s, dir)
+}
+
+/// Figs 10–12 as PNG: dG/dθ1 per step (the direct method's curve, central differences at
+/// every 4th step over it) and dC_L(i)/dθ1(j) for i in the middle and at the end.
+fn sensitivity_figures(params: &Params<f64>, s: &ModalSensitivity, dir: &Path) -> Result<()> {
+    use flapwing::output::plot::{Panel, Series, figure};
+    use rayon::prelude::*;
+    let spp = params.time.steps_per_period as f64;
+    let from = params.time.average_from as f64;
+    let x = |j: usize| (j as f64 - from) / spp;
+    // Central differences in θ1 at step j alone (h = 1e-4 rad): two runs per point.
+    let h = 1e-4;
+    let fd_steps: Vec<usize> = s.steps.iter().copied().filter(|j| j % 4 == 0).collect();
+    let fd: Vec<(usize, [f64; 4])> = fd_steps
+        .par_iter()
+        .map(|&j| {
+            let run = |d: f64| {
+                Simulation::with_offset(params.clone(), (j, [d, 0.0, 0.0, 0.0]))
+                    .run()
+                    .map(|m| [m.cl, m.ct, m.cp, m.efficiency])
+            };
+            let (p, m) = (run(h)?, run(-h)?);
+            Ok((j, std::array::from_fn(|k| (p[k] - m[k]) / (2.0 * h))))
+        })
+        .collect::<Result<_, flapwing::core::solver::SolveError>>()?;
+    let names = ["C_L", "C_T", "C_P", "efficiency"];
+    let panels: Vec<Panel> = names
+        .iter()
+        .enumerate()
+        .map(|(k, n)| Panel {
+            title: format!("d{n}/d theta1 at each step (per rad)"),
+            x_label: "t/T in the averaged cycle".into(),
+            y_label: format!("d{n}/d theta1"),
+            series: vec![
+                Series::line(
+                    "analytical (direct method)",
+                    s.steps.iter().zip(&s.d[0]).map(|(&j, d)| (x(j), d[k])).collect(),
+                ),
+                Series::markers("central difference", fd.iter().map(|(j, d)| (x(*j), d[k])).collect()),
+            ],
+        })
+        .collect();
+    figure(&dir.join("modal_sensitivity.png"), &panels, 2, (640, 400))?;
+    let steps = params.time.steps;
+    let mid = (params.time.average_from + steps) / 2;
+    let panels: Vec<Panel> = [mid, steps]
+        .iter()
+        .map(|&i| Panel {
+            title: format!("dC_L(step {i}) / d theta1(step j)"),
+            x_label: "step j".into(),
+            y_label: "per rad".into(),
+            series: vec![Series::line(
+                format!("i = {i}"),
+                s.steps.iter().zip(&s.dcl_step[0]).map(|(&j, row)| (j as f64, row[i])).collect(),
+            )],
+        })
+        .collect();
+    figure(&dir.join("step_sensitivity.png"), &panels, 2, (640, 400))
+}

@@ -1,0 +1,424 @@
+//! `flapwing optimize`: run the optimizer on a case from one or more starts and write
+//! the best run's folder (`optimum.toml`, `iterations.csv`, the figures, `summary.json`).
+
+use super::open;
+use anyhow::{Context, Result, bail};
+use flapwing::case::Case;
+use flapwing::case::edit::case_at;
+use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Outcome, Problem, Settings, optimize};
+use flapwing::output;
+use flapwing::output::figures::{FIGURES, optimum_figures};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `flapwing optimize`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The case (a TOML file or a shipped case's name); its scheduled coefficients are the variables and the start.
+    case: PathBuf,
+    /// Override a key by its dotted path (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Start from this optimum's variables instead (a case written by optimize).
+    #[arg(long)]
+    warm_start: Option<PathBuf>,
+    /// Most evaluations: gradient runs (the start and each line search's full
+    /// step) and plain simulations (shorter trial points after a backtrack).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
+    max_iter: u32,
+    /// Starts in all: the case's (or the warm start) and random designs within 60 %
+    /// of each bound, each run with up to --max-iter evaluations; the best is kept.
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
+    starts: usize,
+    /// Seed of the random starts.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (default: a fresh runs/<case>-optimize-NNN).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Optimize the case; write its folder ([`optimize_case`]); print each start's and the
+/// kept design's one-line summary and the warnings.
+pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out }: Args) -> Result<()> {
+    let starts = Starts { count: starts, seed };
+    let (case, path) = open(&case, &set)?;
+    let path = path.as_path();
+    let warm = warm_start.map(|w| Case::load(&w, &[])).transpose()?;
+    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
+    let o = optimize_case(path, &case, warm.as_ref(), max_iter, starts, &dir)?;
+    if starts.count > 1 {
+        for r in &o.starts {
+            println!(
+                "start {}: eta {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}){}",
+                r.start,
+                r.efficiency,
+                if r.feasible { "feasible" } else { "INFEASIBLE" },
+                r.iterations,
+                r.gradient_runs,
+                r.plain_simulations,
+                r.seconds,
+                r.status,
+                if r.start == o.chosen_start { " <- kept" } else { "" }
+            );
+        }
+    }
+    for w in &o.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",
+        path.display(),
+        o.efficiency,
+        o.baseline[0],
+        o.cl,
+        o.ct,
+        if o.feasible { "feasible" } else { "INFEASIBLE" },
+        o.iterations,
+        o.gradients,
+        o.simulations,
+        o.seconds,
+        o.status,
+        dir.display()
+    );
+    Ok(())
+}
+
+/// What one optimization ended with.
+#[derive(Clone, Debug)]
+pub struct Optimized {
+    /// The optimum as a complete case.
+    pub optimum: Case,
+    /// Efficiency, C_L, C_T, C_P at the optimum.
+    pub efficiency: f64,
+    /// Mean lift.
+    pub cl: f64,
+    /// Mean thrust.
+    pub ct: f64,
+    /// Mean power.
+    pub cp: f64,
+    /// The baseline's efficiency, C_L, C_T, C_P.
+    pub baseline: [f64; 4],
+    /// Whether the optimum satisfies every constraint.
+    pub feasible: bool,
+    /// SLSQP iterations (accepted steps).
+    pub iterations: usize,
+    /// Gradient runs (the start, each line search's full step, each accepted
+    /// shorter step).
+    pub gradients: usize,
+    /// Plain simulations (trial points after a backtrack).
+    pub simulations: usize,
+    /// Seconds.
+    pub seconds: f64,
+    /// SLSQP's verdict.
+    pub status: String,
+    /// Each start's result (the chosen one's counts are the fields above; `seconds`
+    /// is all of them together).
+    pub starts: Vec<StartResult>,
+    /// The chosen start (its index in `starts`' numbering).
+    pub chosen_start: usize,
+    /// How many of them were free.
+    pub free: usize,
+    /// What the user should know about the run, one line each (the start outside its
+    /// bounds, design points that could not be simulated, the evaluation limit
+    /// reached, no feasible design); also `summary.json`'s `warnings`.
+    pub warnings: Vec<String>,
+}
+
+/// Where the optimizer starts: the case's own start (or the warm start) and
+/// `count − 1` random designs drawn from `seed`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Starts {
+    /// How many starts in all (at least 1).
+    pub count: usize,
+    /// Seed of the random starts (the same seed gives the same starts).
+    pub seed: u64,
+}
+
+impl Default for Starts {
+    /// One start: the case's.
+    fn default() -> Self {
+        Self { count: 1, seed: 0 }
+    }
+}
+
+/// A random start's variables lie within this fraction of each half-range around its
+/// bounds' middle (±60 % of Table 1 for the paper's symmetric bounds): within the
+/// amplitude bound of a sine/cosine pair (0.6² + 0.6² < 1), and mostly within the
+/// deflection limit. Table 3 row 6 from five such starts ended at 0.610–0.614 in three
+/// of five, as from the unmorphed wing.
+pub const RANDOM_START_SPAN: f64 = 0.6;
+
+/// How one start of [`optimize_case`] ended (`summary.json`'s `starts`, `starts.csv`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StartResult {
+    /// 0 for the case's start, then the random ones in order.
+    pub start: usize,
+    /// The start's chosen design: efficiency.
+    pub efficiency: f64,
+    /// Whether it satisfies every constraint.
+    pub feasible: bool,
+    /// Its largest constraint violation.
+    pub max_violation: f64,
+    /// SLSQP iterations.
+    pub iterations: usize,
+    /// Gradient runs.
+    pub gradient_runs: usize,
+    /// Plain simulations.
+    pub plain_simulations: usize,
+    /// Evaluations that could not be simulated (NaN to SLSQP).
+    pub failed_evaluations: usize,
+    /// Seconds.
+    pub seconds: f64,
+    /// SLSQP's verdict.
+    pub status: String,
+}
+
+/// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
+/// start where it names the same variables) from each of `starts`, each with up to
+/// `max_iter` evaluations, and write the best run's `optimum.toml`, `iterations.csv`
+/// and `summary.json` (last) into `dir`, with `starts.csv` when there is more than one
+/// start. The best run: the highest feasible efficiency, else the least violation.
+pub fn optimize_case(
+    path: &Path,
+    case: &Case,
+    warm: Option<&Case>,
+    max_iter: u32,
+    starts: Starts,
+    dir: &Path,
+) -> Result<Optimized> {
+    let settings = case.optimize_settings()?;
+    let problem =
+        Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
+    let (x0, mut warnings) = starting_point(&problem, warm, settings)?;
+    let started = Instant::now();
+    let name = path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned());
+    let count = starts.count.max(1);
+    let mut runs = run_starts(&problem, &x0, &name, Starts { count, seed: starts.seed }, max_iter);
+    let seconds = started.elapsed().as_secs_f64();
+    let results: Vec<StartResult> = runs.iter().enumerate().map(|(s, (o, secs))| start_result(s, o, *secs)).collect();
+    let Some(chosen) = choose(&results) else {
+        if count > 1 {
+            bail!("{}: no start could be simulated", path.display());
+        }
+        bail!("{}: the start point cannot be simulated", path.display());
+    };
+    let outcome = runs.swap_remove(chosen).0;
+    let feasible = outcome.best.is_some();
+    warnings.extend(outcome_warnings(&outcome, max_iter, dir));
+    let best = &outcome.history[outcome.chosen().unwrap_or(0)];
+    let optimum = case_at(case, &problem, &best.x)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        output::write_atomic(&dir.join(name), bytes)
+            .with_context(|| format!("{}: cannot write", dir.join(name).display()))
+    };
+    write("optimum.toml", optimum.to_toml_string().as_bytes())?;
+    write("iterations.csv", &iterations_csv(&problem, &outcome)?)?;
+    if count > 1 {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in &results {
+            w.serialize(r)?;
+        }
+        write("starts.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+    } else if dir.join("starts.csv").exists() {
+        // A folder reused for one start: no stale list of another run's starts.
+        std::fs::remove_file(dir.join("starts.csv"))
+            .with_context(|| format!("{}: cannot remove", dir.join("starts.csv").display()))?;
+    }
+    // In the case's own terms (a sin/cos pair as amplitude and phase).
+    let vars: serde_json::Map<String, serde_json::Value> = problem
+        .design
+        .iter()
+        .zip(problem.design_at(&best.x))
+        .map(|(v, x)| (v.name.clone(), serde_json::json!(x)))
+        .collect();
+    // The figures re-run the baseline and the optimum; a figure that cannot be drawn
+    // costs a warning, not the optimization's results.
+    let figures = || -> Result<()> { optimum_figures(&case.resolve()?, &optimum.resolve()?, dir) };
+    if let Err(e) = figures() {
+        // No mix of this run's figures and an earlier run's in a reused folder.
+        for f in FIGURES {
+            let _ = std::fs::remove_file(dir.join(f));
+        }
+        warnings.push(format!("the figures could not be drawn (none is left in the folder): {e:#}"));
+    }
+    let b = problem.baseline;
+    let summary = serde_json::json!({
+        "case": path.display().to_string(),
+        "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
+        "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
+        "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
+        "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
+        "seconds": seconds, "status": outcome.status,
+        "chosen_start": chosen, "starts": results,
+        "design_variables": vars,
+        "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
+        "warnings": warnings,
+    });
+    write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    Ok(Optimized {
+        optimum,
+        efficiency: best.efficiency(),
+        cl: best.g.cl.0,
+        ct: best.g.ct.0,
+        cp: best.g.cp.0,
+        baseline: [b.efficiency, b.cl, b.ct, b.cp],
+        feasible,
+        iterations: outcome.iterations,
+        gradients: outcome.gradients,
+        simulations: outcome.simulations,
+        seconds,
+        status: outcome.status,
+        starts: results,
+        chosen_start: chosen,
+        free: problem.variables.len(),
+        warnings,
+    })
+}
+
+/// The start: the case's variables, those the warm start names replaced by its
+/// values, clamped onto the bounds (with a warning per variable that was outside).
+fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) -> Result<(Vec<f64>, Vec<String>)> {
+    let mut x0: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
+    if let Some(w) = warm {
+        let all = Settings { free: None, ..settings };
+        let start = Problem::with_settings(w.resolve()?, all).context("the warm start")?;
+        for (k, v) in problem.variables.iter().enumerate() {
+            x0[k] = start.variables.iter().find(|s| s.name == v.name).map_or(x0[k], |s| s.value);
+        }
+    }
+    // A start beyond a bound starts at the bound, and the user is told.
+    let warnings: Vec<String> = problem
+        .out_of_bounds(&x0)
+        .into_iter()
+        .map(|w| format!("the start's {w}: started from within the bounds"))
+        .collect();
+    Ok((problem.clamp(&x0), warnings))
+}
+
+/// SLSQP from `x0` and from `starts.count − 1` random designs (within
+/// [`RANDOM_START_SPAN`] of each bound), each with a progress bar; each run's outcome
+/// and seconds.
+fn run_starts(problem: &Problem, x0: &[f64], name: &str, starts: Starts, max_iter: u32) -> Vec<(Outcome, f64)> {
+    let count = starts.count;
+    let b = problem.baseline;
+    let mut rng = fastrand::Rng::with_seed(starts.seed);
+    let mut runs = Vec::with_capacity(count);
+    for s in 0..count {
+        let x = if s == 0 {
+            x0.to_vec()
+        } else {
+            (0..x0.len())
+                .map(|k| {
+                    let (lo, hi) = (problem.lower[k], problem.upper[k]);
+                    0.5 * (lo + hi) + 0.5 * (hi - lo) * RANDOM_START_SPAN * (2.0 * rng.f64() - 1.0)
+                })
+                .collect()
+        };
+        let label = if count > 1 { format!("{name} start {s} (of 0-{})", count - 1) } else { name.to_string() };
+        let bar = output::progress(u64::from(max_iter), &label);
+        let mut best_eta = f64::NEG_INFINITY;
+        let run_started = Instant::now();
+        let outcome = optimize(problem, &x, max_iter, &mut |e| {
+            if e.violation <= CONSTRAINT_TOLERANCE {
+                best_eta = best_eta.max(e.efficiency());
+            }
+            bar.inc(1);
+            bar.set_prefix(format!(
+                "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
+                e.efficiency(),
+                best_eta,
+                b.efficiency,
+                e.violation
+            ));
+        });
+        bar.finish_and_clear();
+        runs.push((outcome, run_started.elapsed().as_secs_f64()));
+    }
+    runs
+}
+
+/// How start `s` ended.
+fn start_result(s: usize, o: &Outcome, seconds: f64) -> StartResult {
+    // A start that could not be simulated at all: NaN, never chosen.
+    let (efficiency, violation) = o.chosen().map_or((f64::NAN, f64::NAN), |i| {
+        let e = &o.history[i];
+        (e.efficiency(), e.violation)
+    });
+    StartResult {
+        start: s,
+        efficiency,
+        feasible: o.best.is_some(),
+        max_violation: violation,
+        iterations: o.iterations,
+        gradient_runs: o.gradients,
+        plain_simulations: o.simulations,
+        failed_evaluations: o.failures.len(),
+        seconds,
+        status: if o.history.is_empty() { "cannot be simulated".into() } else { o.status.clone() },
+    }
+}
+
+/// The start kept: the highest feasible efficiency, else the least violation; `None`
+/// when no start could be simulated.
+fn choose(results: &[StartResult]) -> Option<usize> {
+    results
+        .iter()
+        .filter(|r| r.feasible)
+        .max_by(|a, b| a.efficiency.total_cmp(&b.efficiency))
+        .or_else(|| {
+            results
+                .iter()
+                .filter(|r| !r.max_violation.is_nan())
+                .min_by(|a, b| a.max_violation.total_cmp(&b.max_violation))
+        })
+        .map(|r| r.start)
+}
+
+/// What the user should know about the kept run: failed evaluations, an early end,
+/// the evaluation limit, no feasible design.
+fn outcome_warnings(outcome: &Outcome, max_iter: u32, dir: &Path) -> Vec<String> {
+    let mut warnings = Vec::new();
+    let feasible = outcome.best.is_some();
+    if let Some((_, why)) = outcome.failures.first() {
+        warnings.push(format!(
+            "{} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
+            outcome.failures.len()
+        ));
+    }
+    let kind = if feasible { "feasible" } else { "(least-violating)" };
+    if let Some(why) = outcome.status.strip_prefix("stopped: ") {
+        warnings.push(format!("SLSQP ended early ({why}); the best {kind} design so far is written"));
+    }
+    if outcome.at_evaluation_limit() {
+        warnings.push(format!(
+            "stopped at the evaluation limit ({max_iter}) before SLSQP's tolerances were met; the best {kind} design so \
+             far is written (go on from it with --warm-start {})",
+            dir.join("optimum.toml").display()
+        ));
+    }
+    if !feasible {
+        warnings.push("no feasible design found; wrote the least-violating one".into());
+    }
+    warnings
+}
+
+/// `iterations.csv`: each design point's efficiency, means, violation and design
+/// variables in the case's terms (a sin/cos pair as amplitude and phase).
+fn iterations_csv(problem: &Problem, outcome: &Outcome) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = ["iteration", "efficiency", "CL", "CT", "CP", "max_violation"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>();
+    header.extend(problem.design.iter().map(|v| v.name.clone()));
+    w.write_record(&header)?;
+    for (i, e) in outcome.history.iter().enumerate() {
+        let mut row = vec![(i + 1).to_string()];
+        row.extend([e.efficiency(), e.g.cl.0, e.g.ct.0, e.g.cp.0, e.violation].iter().map(|x| format!("{x:.9e}")));
+        row.extend(problem.design_at(&e.x).iter().map(|x| format!("{x:.9e}")));
+        w.write_record(&row)?;
+    }
+    Ok(w.into_inner().map_err(|e| e.into_error())?)
+}

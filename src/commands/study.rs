@@ -1,0 +1,317 @@
+//! `flapwing study`: run a whole table of the paper, each row warm-started from the
+//! optima before it, and write the table beside the paper's.
+
+use super::optimize::{Optimized, Starts, optimize_case};
+use anyhow::{Context, Result, bail};
+use flapwing::case::Case;
+use flapwing::case::edit::carry_schedules;
+use flapwing::core::solver::Simulation;
+use flapwing::output;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `flapwing study`'s arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// `table2` (k = 0.1) or `table3` (k = 0.75).
+    table: String,
+    /// Most evaluations per row (as optimize --max-iter).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
+    max_iter: u32,
+    /// Rows to run, in order.
+    #[arg(long, default_value = "1,2,3,4,5,6")]
+    rows: String,
+    /// Output folder (default: a fresh runs/<table>-study-NNN).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Run the table's rows ([`study`]); print each row's one-line summary.
+pub fn run(Args { table, max_iter, rows, out }: Args) -> Result<()> {
+    let t = match table.as_str() {
+        "table2" => 2,
+        "table3" => 3,
+        _ => bail!("study {table:?}: expected table2 or table3"),
+    };
+    let rows: Vec<usize> = rows
+        .split(',')
+        .map(|r| r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {rows:?}: expected row numbers like 1,2,3")))
+        .collect::<Result<_>>()?;
+    let dir = out.unwrap_or_else(|| output::fresh_run_dir(Path::new(&table), "-study"));
+    let done = study(t, max_iter, &rows, &dir)?;
+    for r in &done {
+        println!(
+            "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} plain simulations), {:.1} s",
+            r.row,
+            r.efficiency,
+            r.baseline,
+            r.paper,
+            if r.feasible { "feasible" } else { "INFEASIBLE" },
+            r.iterations,
+            r.gradients,
+            r.simulations,
+            r.seconds
+        );
+    }
+    println!("-> {}/table.md", dir.display());
+    Ok(())
+}
+
+/// The paper's efficiencies, rows 1–6 (Table 2: k = 0.1; Table 3: k = 0.75).
+pub fn paper_efficiency(table: u8) -> Option<[f64; 6]> {
+    match table {
+        2 => Some([0.191, 0.191, 0.191, 0.213, 0.281, 0.440]),
+        3 => Some([0.249, 0.522, 0.249, 0.522, 0.627, 0.781]),
+        _ => None,
+    }
+}
+
+/// One row of a study.
+#[derive(Clone, Debug)]
+pub struct StudyRow {
+    /// 1–6.
+    pub row: usize,
+    /// The case's title.
+    pub title: String,
+    /// Design variables.
+    pub variables: usize,
+    /// The paper's η.
+    pub paper: f64,
+    /// Our baseline η.
+    pub baseline: f64,
+    /// Our η (row 1: the baseline's).
+    pub efficiency: f64,
+    /// Mean lift, thrust, power.
+    pub cl: f64,
+    /// Mean thrust.
+    pub ct: f64,
+    /// Mean power.
+    pub cp: f64,
+    /// Feasible (row 1: true).
+    pub feasible: bool,
+    /// SLSQP iterations (row 1: none).
+    pub iterations: usize,
+    /// Gradient runs (row 1: none).
+    pub gradients: usize,
+    /// Plain simulations (trial points after a backtrack; row 1: its one run).
+    pub simulations: usize,
+    /// Seconds.
+    pub seconds: f64,
+    /// Why the row failed (its numbers are then NaN); `None` when it ran.
+    pub error: Option<String>,
+}
+
+/// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
+/// from its case with the schedules of the earlier optima carried in (the latest
+/// optimum of each mode; sinusoids sampled into spline knots). Writes
+/// `DIR/rowN/…`, then `DIR/table.csv` and `DIR/table.md`.
+pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec<StudyRow>> {
+    let paper = paper_efficiency(table).with_context(|| format!("study table{table}: only table2 and table3 exist"))?;
+    let mut done: Vec<StudyRow> = Vec::new();
+    let mut optima: Vec<Case> = Vec::new();
+    for &r in rows {
+        if !(1..=6).contains(&r) {
+            bail!("--rows: row {r} does not exist (1..=6)");
+        }
+        // The shipped cases are built into the binary (`flapwing::cases`), so an installed
+        // `flapwing` runs the study anywhere; the path names them in messages and
+        // summaries.
+        let path = PathBuf::from(format!("assets/cases/table{table}-row{r}.toml"));
+        let text = flapwing::cases::shipped(&format!("table{table}-row{r}"))
+            .with_context(|| format!("{}: not a shipped case", path.display()))?;
+        let mut case = Case::from_toml_str(text, &path.display().to_string(), &[])?;
+        let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
+        let row_dir = dir.join(format!("row{r}"));
+        let started = Instant::now();
+        let result = if r == 1 {
+            simulated_row(r, &title, paper[0], &path, &case, started)
+        } else {
+            for o in &optima {
+                carry_schedules(o, &mut case);
+            }
+            eprintln!("{}: {}", path.display(), title);
+            optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir).map(|o| {
+                for w in &o.warnings {
+                    eprintln!("row {r}: warning: {w}");
+                }
+                optima.push(o.optimum.clone());
+                optimized_row(r, &title, paper[r - 1], &o)
+            })
+        };
+        // A row that fails is marked so in the table, and the later rows still run
+        // (from the optima there are); the study then ends with an error naming it.
+        let row = result.unwrap_or_else(|e| {
+            eprintln!("row {r}: error: {e:#}");
+            failed_row(r, title, paper[r - 1], started, &e)
+        });
+        if row.error.is_none() {
+            eprintln!(
+                "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} plain simulations, {:.1} s",
+                row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
+            );
+        }
+        done.push(row);
+        write_table(table, &done, dir)?;
+    }
+    let failed: Vec<String> = done.iter().filter(|r| r.error.is_some()).map(|r| r.row.to_string()).collect();
+    if !failed.is_empty() {
+        bail!(
+            "study table{table}: row {} failed (see above); {} has every row, the failed marked so",
+            failed.join(", "),
+            dir.join("table.md").display()
+        );
+    }
+    Ok(done)
+}
+
+/// Row 1: the case simulated, its baseline its result.
+fn simulated_row(r: usize, title: &str, paper: f64, path: &Path, case: &Case, started: Instant) -> Result<StudyRow> {
+    let mut sim = Simulation::new(case.resolve()?);
+    let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
+    Ok(StudyRow {
+        row: r,
+        title: title.to_string(),
+        variables: 0,
+        paper,
+        baseline: m.efficiency,
+        efficiency: m.efficiency,
+        cl: m.cl,
+        ct: m.ct,
+        cp: m.cp,
+        feasible: true,
+        iterations: 0,
+        gradients: 0,
+        simulations: 1,
+        seconds: started.elapsed().as_secs_f64(),
+        error: None,
+    })
+}
+
+/// A row 2–6 from its optimization.
+fn optimized_row(r: usize, title: &str, paper: f64, o: &Optimized) -> StudyRow {
+    StudyRow {
+        row: r,
+        title: title.to_string(),
+        variables: o.free,
+        paper,
+        baseline: o.baseline[0],
+        efficiency: o.efficiency,
+        cl: o.cl,
+        ct: o.ct,
+        cp: o.cp,
+        feasible: o.feasible,
+        iterations: o.iterations,
+        gradients: o.gradients,
+        simulations: o.simulations,
+        seconds: o.seconds,
+        error: None,
+    }
+}
+
+/// A row that failed: NaN numbers and the reason.
+fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow::Error) -> StudyRow {
+    StudyRow {
+        row: r,
+        title,
+        variables: 0,
+        paper,
+        baseline: f64::NAN,
+        efficiency: f64::NAN,
+        cl: f64::NAN,
+        ct: f64::NAN,
+        cp: f64::NAN,
+        feasible: false,
+        iterations: 0,
+        gradients: 0,
+        simulations: 0,
+        seconds: started.elapsed().as_secs_f64(),
+        error: Some(format!("{e:#}")),
+    }
+}
+
+/// `table.csv` and `table.md`: the rows so far beside the paper's.
+fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let paper_base = paper_efficiency(table).map_or(f64::NAN, |p| p[0]);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "row",
+        "variables",
+        "paper_efficiency",
+        "paper_gain",
+        "baseline_efficiency",
+        "efficiency",
+        "gain",
+        "CL",
+        "CT",
+        "CP",
+        "feasible",
+        "iterations",
+        "gradient_runs",
+        "plain_simulations",
+        "seconds",
+        "title",
+        "error",
+    ])?;
+    let mut md = format!(
+        "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
+         | row | variables | paper η | paper gain | our baseline η | our η | our gain | C_L | C_T | C_P | feasible | iterations | gradient runs | plain simulations | s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    );
+    for r in rows {
+        let (pg, g) = (r.paper - paper_base, r.efficiency - r.baseline);
+        w.write_record([
+            r.row.to_string(),
+            r.variables.to_string(),
+            format!("{:.3}", r.paper),
+            format!("{pg:.3}"),
+            format!("{:.4}", r.baseline),
+            format!("{:.4}", r.efficiency),
+            format!("{g:.4}"),
+            format!("{:.4}", r.cl),
+            format!("{:.4}", r.ct),
+            format!("{:.4}", r.cp),
+            r.feasible.to_string(),
+            r.iterations.to_string(),
+            r.gradients.to_string(),
+            r.simulations.to_string(),
+            format!("{:.1}", r.seconds),
+            r.title.clone(),
+            r.error.clone().unwrap_or_default(),
+        ])?;
+        md.push_str(&format!(
+            "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",
+            r.row,
+            r.variables,
+            r.paper,
+            pg,
+            r.baseline,
+            r.efficiency,
+            g,
+            r.cl,
+            r.ct,
+            r.cp,
+            if r.error.is_some() {
+                "FAILED"
+            } else if r.feasible {
+                "yes"
+            } else {
+                "NO"
+            },
+            r.iterations,
+            r.gradients,
+            r.simulations,
+            r.seconds
+        ));
+    }
+    for r in rows {
+        if let Some(e) = &r.error {
+            md.push_str(&format!("\nRow {} failed: {e}\n", r.row));
+        }
+    }
+    output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)
+        .with_context(|| format!("{}: cannot write", dir.join("table.csv").display()))?;
+    output::write_atomic(&dir.join("table.md"), md.as_bytes())
+        .with_context(|| format!("{}: cannot write", dir.join("table.md").display()))?;
+    Ok(())
+}

@@ -1,0 +1,7 @@
+//! What the window and the headless frames draw (feature `gui`): the scene built from
+//! a simulation ([`scene`]), the wgpu renderer ([`render`]) and headless PNG frames
+//! ([`headless`], `flapwing render`).
+
+pub mod headless;
+pub mod render;
+pub mod scene;

@@ -100,7 +100,7 @@ fn the_optimize_section_sets_variables_bounds_and_constraints() {
         Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
             .expect("problem");
     assert_eq!(problem.variables.len(), 2, "bend1 is fixed");
-    assert_eq!(problem.settings.thrust, None);
+    assert_eq!(problem.settings.thrust, flapwing::core::optimize::Limit::None);
     let outcome = optimize(&problem, &problem.start(), 25, &mut |_| {});
     let best = &outcome.history[outcome.best.expect("a feasible design")];
     let d = problem.design_at(&best.x);

@@ -22,9 +22,11 @@ pub enum Camber {
 }
 
 /// Distribution of panel edges along the chord or the span.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Spacing {
     /// Equal panels.
+    #[default]
     Uniform,
     /// Cosine clustering towards both ends.
     Cosine,
@@ -61,22 +63,26 @@ pub struct MeshParams {
 }
 
 /// Where the wing's last ring of vortices ends.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum LastRing {
     /// A quarter panel chord past the trailing edge (Katz & Plotkin); collocation at
     /// every panel's three-quarter chord.
+    #[default]
     KatzPlotkin,
     /// At the trailing edge; the last collocation point at 5/8 of its panel.
     TrailingEdge,
 }
 
 /// Which axis the wing flaps about (docs/method.md, "Flapping axis: two readings").
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FlapAxis {
     /// Pitch by the root pitch about the root leading edge, then flap about the
     /// inertial X axis through the root leading edge: X = R_x(φ) R_y(θ) x.
     InertialX,
     /// Flap about the pitched root chord (the body x axis): X = R_y(θ) R_x(φ) x.
+    #[default]
     PitchedChord,
 }
 
@@ -167,6 +173,17 @@ impl<T: Real> Morphing<T> {
     pub fn modes(&self) -> [&Mode<T>; 4] {
         [&self.twist1, &self.twist2, &self.bend1, &self.bend2]
     }
+    /// The same modes with no schedule: the unmorphed wing (the optimizer's
+    /// baseline).
+    pub fn unmorphed(&self) -> Self {
+        let still = |m: &Mode<T>| Mode { shape: m.shape.clone(), schedule: Schedule::None };
+        Self {
+            twist1: still(&self.twist1),
+            twist2: still(&self.twist2),
+            bend1: still(&self.bend1),
+            bend2: still(&self.bend2),
+        }
+    }
     /// Whether any mode moves.
     pub fn is_active(&self) -> bool {
         self.modes().iter().any(|m| !matches!(m.schedule, Schedule::None))
@@ -198,18 +215,22 @@ pub struct WakeParams {
 }
 
 /// Which force model gives C_L and C_T.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ForceModel {
     /// The paper's Eqs 7–8 (Katz & Plotkin 13.150–153 with the panel-centre potential).
+    #[default]
     Paper,
     /// Kutta–Joukowski on every bound segment plus the unsteady ρ dΓ/dt A n term.
     KuttaJoukowski,
 }
 
 /// Which power definition gives C_P.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PowerModel {
     /// P = −Σ F·V_f, the panel forces against the flapping + morphing velocity.
+    #[default]
     Force,
     /// Eq 9 as printed: P = −Σ b c p (V_f·s).
     Pressure,

@@ -2,6 +2,7 @@
 //! sectional normal force and the wing's shape over the cycle, with the
 //! post-processing they need (Figs 13–21).
 
+use super::plot::{Panel, Series, figure};
 use crate::core::params::Params;
 use crate::core::schedule::Schedule;
 use crate::core::solver::Simulation;
@@ -19,16 +20,7 @@ pub const FIGURES: [&str; 4] = ["schedules.png", "loads.png", "normal_force.png"
 /// (Figs 20, 21), and `shape.png`, the optimum wing at six instants of the cycle
 /// (Figs 14, 17).
 pub fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -> Result<()> {
-    use super::plot::{Panel, Series, figure};
-    let mut baseline = start.clone();
-    for m in [
-        &mut baseline.morphing.twist1,
-        &mut baseline.morphing.twist2,
-        &mut baseline.morphing.bend1,
-        &mut baseline.morphing.bend2,
-    ] {
-        m.schedule = Schedule::None;
-    }
+    let baseline = Params { morphing: start.morphing.unmorphed(), ..start.clone() };
     let from = optimum.time.average_from;
     let steps = optimum.time.steps;
     // Instants of the first period of the averaging window, as fractions of a period
@@ -40,26 +32,55 @@ pub fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -
         v
     };
     // Figs 20, 21: four instants; Figs 14, 17: six.
-    let (instants, shape_instants) = (at(4), at(6));
-    /// Per step of the window (flap, C_L, C_T, C_P); sections; shapes.
-    type Run = (Vec<[f64; 4]>, Vec<(usize, Vec<(f64, f64)>)>, Vec<(usize, Shape)>);
-    let history = |p: &Params<f64>| -> Result<Run> {
+    let instants = Instants { sections: at(4), shapes: at(6) };
+    let (b, o) = (FigureRun::of(&baseline, &instants)?, FigureRun::of(optimum, &instants)?);
+    let label = |i: usize| format!("t/T = {:.2}", (i - from) as f64 / per_period as f64);
+    shape_figure(&o.shapes, &label, dir)?;
+    normal_force_figure(b.sections, o.sections, &label, dir)?;
+    loads_figure(&b.history, &o.history, dir)?;
+    schedules_figure(optimum, dir)
+}
+
+/// The steps at which the figures sample the cycle.
+struct Instants {
+    /// The sectional normal force's (Figs 20, 21).
+    sections: Vec<usize>,
+    /// The wing shape's (Figs 14, 17).
+    shapes: Vec<usize>,
+}
+
+/// What one run gives the figures.
+struct FigureRun {
+    /// Per step of the averaging window: flapping angle (deg), C_L, C_T, C_P.
+    history: Vec<[f64; 4]>,
+    /// The sectional normal force at each of [`Instants::sections`].
+    sections: Vec<(usize, Vec<(f64, f64)>)>,
+    /// The wing's shape at each of [`Instants::shapes`].
+    shapes: Vec<(usize, Shape)>,
+}
+
+impl FigureRun {
+    /// Simulate `p`, sampling it at `instants`.
+    fn of(p: &Params<f64>, instants: &Instants) -> Result<Self> {
         let mut sim = Simulation::new(p.clone());
         let (mut sections, mut shapes) = (Vec::new(), Vec::new());
         while !sim.is_done() {
             sim.advance().context("simulating for the figures")?;
-            if instants.contains(&sim.step()) {
+            if instants.sections.contains(&sim.step()) {
                 sections.push((sim.step(), sectional_normal_force(&sim)));
             }
-            if shape_instants.contains(&sim.step()) {
+            if instants.shapes.contains(&sim.step()) {
                 shapes.push((sim.step(), wing_shape(&sim)));
             }
         }
-        let h = sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect();
-        Ok((h, sections, shapes))
-    };
-    let ((b, bs, _), (o, os, shapes)) = (history(&baseline)?, history(optimum)?);
-    let label = |i: usize| format!("t/T = {:.2}", (i - from) as f64 / per_period as f64);
+        let from = p.time.average_from;
+        let history = sim.history()[from..].iter().map(|l| [l.flap_rad.to_degrees(), l.cl, l.ct, l.cp]).collect();
+        Ok(Self { history, sections, shapes })
+    }
+}
+
+/// `shape.png`: the optimum wing's edges in front view and its tip section (Figs 14, 17).
+fn shape_figure(shapes: &[(usize, Shape)], label: &dyn Fn(usize) -> String, dir: &Path) -> Result<()> {
     type View = (&'static str, &'static str, &'static str, fn(&Shape) -> Vec<(f64, f64)>);
     let views: [View; 3] = [
         ("front view: leading edge", "Y / c", "Z / c", |s| s.leading.clone()),
@@ -75,10 +96,20 @@ pub fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -
             series: shapes.iter().map(|(i, s)| Series::line(label(*i), pick(s))).collect(),
         })
         .collect();
-    figure(&dir.join("shape.png"), &panels, 3, (520, 420))?;
-    let panels: Vec<Panel> = bs
+    figure(&dir.join("shape.png"), &panels, 3, (520, 420))
+}
+
+/// `normal_force.png`: baseline and optimum sectional normal force at each instant
+/// (Figs 20, 21).
+fn normal_force_figure(
+    baseline: Vec<(usize, Vec<(f64, f64)>)>,
+    optimum: Vec<(usize, Vec<(f64, f64)>)>,
+    label: &dyn Fn(usize) -> String,
+    dir: &Path,
+) -> Result<()> {
+    let panels: Vec<Panel> = baseline
         .into_iter()
-        .zip(os)
+        .zip(optimum)
         .map(|((i, b), (_, o))| Panel {
             title: format!("sectional normal force, {}", label(i)),
             x_label: "y / (b/2)".into(),
@@ -86,7 +117,12 @@ pub fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -
             series: vec![Series::line("baseline", b), Series::line("optimum", o)],
         })
         .collect();
-    figure(&dir.join("normal_force.png"), &panels, 2, (560, 400))?;
+    figure(&dir.join("normal_force.png"), &panels, 2, (560, 400))
+}
+
+/// `loads.png`: baseline and optimum C_L, C_T, C_P against the flapping angle (Figs
+/// 18, 19).
+fn loads_figure(baseline: &[[f64; 4]], optimum: &[[f64; 4]], dir: &Path) -> Result<()> {
     let names = ["C_L", "C_T", "C_P"];
     let panels: Vec<Panel> = names
         .iter()
@@ -96,12 +132,18 @@ pub fn optimum_figures(start: &Params<f64>, optimum: &Params<f64>, dir: &Path) -
             x_label: "flapping angle (deg)".into(),
             y_label: n.to_string(),
             series: vec![
-                Series::line("baseline", b.iter().map(|r| (r[0], r[k + 1])).collect()),
-                Series::line("optimum", o.iter().map(|r| (r[0], r[k + 1])).collect()),
+                Series::line("baseline", baseline.iter().map(|r| (r[0], r[k + 1])).collect()),
+                Series::line("optimum", optimum.iter().map(|r| (r[0], r[k + 1])).collect()),
             ],
         })
         .collect();
-    figure(&dir.join("loads.png"), &panels, 3, (520, 400))?;
+    figure(&dir.join("loads.png"), &panels, 3, (520, 400))
+}
+
+/// `schedules.png`: each scheduled mode's coordinate against the flapping angle over
+/// the averaged cycle (Figs 13, 15, 16); none when no mode is scheduled.
+fn schedules_figure(optimum: &Params<f64>, dir: &Path) -> Result<()> {
+    let from = optimum.time.average_from;
     let period = optimum.period_s();
     let dt = optimum.dt_s();
     let modes = [

@@ -1,0 +1,40 @@
+//! `--set key=value` overrides, applied to the case's TOML table by dotted path, and
+//! TOML syntax errors with their line.
+
+use super::CaseError;
+
+pub(super) fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> CaseError {
+    let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(1);
+    CaseError::Syntax { file: file.into(), line, reason: e.message().trim().replace('\n', " ") }
+}
+
+/// Apply one `key=value` override (the value parsed as TOML, a bare word as a string).
+pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), CaseError> {
+    let bad =
+        |key: &str, reason: &str| CaseError::Invalid { file: "--set".into(), key: key.into(), reason: reason.into() };
+    let (key, raw) = spec.split_once('=').ok_or_else(|| bad(spec, "expected key=value"))?;
+    let key = key.trim();
+    let value = parse_value(raw.trim()).ok_or_else(|| bad(key, &format!("`{raw}` is not a TOML value")))?;
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(bad(key, "empty key segment"));
+    }
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry.as_table_mut().ok_or_else(|| bad(key, &format!("`{p}` is not a table")))?;
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn parse_value(raw: &str) -> Option<toml::Value> {
+    let parsed: Result<toml::Table, _> = toml::from_str(&format!("v = {raw}"));
+    match parsed {
+        Ok(mut t) => t.remove("v"),
+        Err(_) if !raw.is_empty() && raw.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') => {
+            Some(toml::Value::String(raw.to_string()))
+        }
+        Err(_) => None,
+    }
+}

@@ -1,0 +1,379 @@
+//! The optimization problem: the design variables a case's schedules give (a
+//! sinusoid optionally as its sine and cosine parts), their bounds (Table 1), the
+//! baseline, and the objective and constraints at a design point.
+
+use super::{Evaluation, OptimizeError};
+use crate::core::loads::Means;
+use crate::core::params::Params;
+use crate::core::sensitivity::{DesignVariable, Gradients, Method, design_variables, gradients, values};
+use crate::core::solver::{Simulation, SolveError};
+
+/// The problem: variables, bounds, baseline.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The case (its schedules give the start point).
+    pub params: Params<f64>,
+    /// The optimizer's variables (case units): the free design variables, a free
+    /// sinusoid as `mode.sin_*` and `mode.cos_*` under [`Settings::sin_cos`].
+    pub variables: Vec<DesignVariable>,
+    /// Bounds in case units.
+    pub lower: Vec<f64>,
+    /// Bounds in case units.
+    pub upper: Vec<f64>,
+    /// The unmorphed wing's cycle means.
+    pub baseline: Means<f64>,
+    /// What is optimized, within which bounds and constraints.
+    pub settings: Settings,
+    /// Every design variable of the case's schedules (the free ones and the fixed).
+    pub design: Vec<DesignVariable>,
+    /// How each optimizer variable sets the design variables.
+    slots: Vec<Slot>,
+}
+
+/// How one optimizer variable maps onto the design variables (indices into
+/// `Problem::design`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slot {
+    /// The design variable itself.
+    Plain(usize),
+    /// `a` (`sin: true`) or `b` of `A sin(ωt + φ) = a sin ωt + b cos ωt`:
+    /// `A = √(a² + b²)`, `φ = atan2(b, a)`.
+    Harmonic { amplitude: usize, phase: usize, sin: bool },
+}
+
+/// Table 1 of the paper: twist1 ±45°, twist2 ±20°, bend1 ±0.7c, bend2 ±0.3c (on the
+/// amplitude of a sinusoid, on every knot of a spline); phases within ±360°.
+pub const TABLE1_BOUNDS: [f64; 4] = [45.0, 20.0, 0.7, 0.3];
+
+/// A lower limit on a cycle mean.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Limit {
+    /// Unconstrained.
+    None,
+    /// At least the baseline's (the unmorphed wing's) mean.
+    Baseline,
+    /// At least this coefficient.
+    AtLeast(f64),
+}
+
+impl Limit {
+    /// The limit's value given the baseline's mean; `None` when unconstrained.
+    pub fn value(self, baseline: f64) -> Option<f64> {
+        match self {
+            Limit::None => None,
+            Limit::Baseline => Some(baseline),
+            Limit::AtLeast(x) => Some(x),
+        }
+    }
+}
+
+/// The optimization section of a case (`[optimize]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Free variables by name (`None`: every scheduled coefficient).
+    pub free: Option<Vec<String>>,
+    /// Bounds on amplitudes and knots per mode (deg, deg, chords, chords).
+    pub bounds: [f64; 4],
+    /// The lower limit on the mean C_L.
+    pub lift: Limit,
+    /// The lower limit on the mean C_T.
+    pub thrust: Limit,
+    /// KS_i ≤ 0 over the averaging window (Eq 34).
+    pub deflection: bool,
+    /// Optimize a sinusoid as `a sin ωt + b cos ωt` with `a² + b² ≤ bound²` instead
+    /// of amplitude and phase (the phase of a small amplitude is ill-conditioned, and
+    /// its derivative vanishes at zero amplitude).
+    pub sin_cos: bool,
+}
+
+impl Default for Settings {
+    /// The paper's problem: every coefficient free, Table 1, lift and thrust at least
+    /// the baseline's, the deflection constraint; sinusoids as sine and cosine parts.
+    fn default() -> Self {
+        Self {
+            free: None,
+            bounds: TABLE1_BOUNDS,
+            lift: Limit::Baseline,
+            thrust: Limit::Baseline,
+            deflection: true,
+            sin_cos: true,
+        }
+    }
+}
+
+impl Problem {
+    /// Set up from a case with the paper's problem ([`Settings::default`]).
+    pub fn new(params: Params<f64>) -> Result<Self, OptimizeError> {
+        Self::with_settings(params, Settings::default())
+    }
+
+    /// Set up from a case and its optimization section.
+    pub fn with_settings(params: Params<f64>, settings: Settings) -> Result<Self, OptimizeError> {
+        let design = design_variables(&params);
+        if design.is_empty() {
+            return Err(OptimizeError::NoVariables);
+        }
+        if let Some(free) = &settings.free {
+            if let Some(bad) = free.iter().find(|n| !design.iter().any(|v| &v.name == *n)) {
+                let have = design.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+                return Err(OptimizeError::UnknownVariable { name: bad.clone(), have });
+            }
+            if free.is_empty() {
+                return Err(OptimizeError::NoVariables);
+            }
+        }
+        let is_free = |v: &DesignVariable| settings.free.as_ref().is_none_or(|f| f.contains(&v.name));
+        let (mut variables, mut slots, mut lower, mut upper) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (j, v) in design.iter().enumerate() {
+            if !is_free(v) {
+                continue;
+            }
+            let b = settings.bounds[v.mode];
+            let is_phase = v.name.ends_with("phase_deg");
+            let is_amplitude = v.name.contains(".amplitude_");
+            if settings.sin_cos && (is_phase || is_amplitude) {
+                // The pair is handled at its amplitude (which comes first).
+                let phase = j + 1;
+                if is_phase {
+                    // Free with its amplitude (handled there), or half a pair.
+                    if !is_free(&design[j - 1]) {
+                        return Err(OptimizeError::HalfPair {
+                            mode: v.name.split('.').next().unwrap_or("").to_string(),
+                        });
+                    }
+                    continue;
+                }
+                if !is_free(&design[phase]) {
+                    return Err(OptimizeError::HalfPair { mode: v.name.split('.').next().unwrap_or("").to_string() });
+                }
+                let (base, unit) = v.name.split_once(".amplitude_").unwrap_or((&v.name, "deg"));
+                let (amp, ph) = (v.value, design[phase].value.to_radians());
+                for (sin, part, value) in [(true, "sin", amp * ph.cos()), (false, "cos", amp * ph.sin())] {
+                    variables.push(DesignVariable { name: format!("{base}.{part}_{unit}"), value, ..v.clone() });
+                    slots.push(Slot::Harmonic { amplitude: j, phase, sin });
+                    lower.push(-b);
+                    upper.push(b);
+                }
+                continue;
+            }
+            variables.push(v.clone());
+            slots.push(Slot::Plain(j));
+            lower.push(if is_phase {
+                -360.0
+            } else if is_amplitude {
+                0.0
+            } else {
+                -b
+            });
+            upper.push(if is_phase { 360.0 } else { b });
+        }
+        if variables.is_empty() {
+            return Err(OptimizeError::NoVariables);
+        }
+        let rigid = Params { morphing: params.morphing.unmorphed(), ..params.clone() };
+        let baseline = Simulation::new(rigid).run()?;
+        Ok(Self { params, variables, lower, upper, baseline, settings, design, slots })
+    }
+
+    /// The bound on design variable `j` (a sinusoid's amplitude, a knot): its mode's.
+    fn bound_of(&self, j: usize) -> f64 {
+        self.settings.bounds[self.design[j].mode]
+    }
+
+    /// The start point (the case's own values), clamped into the bounds (see
+    /// [`Problem::out_of_bounds`] for what was clamped).
+    pub fn start(&self) -> Vec<f64> {
+        self.clamp(&self.variables.iter().map(|v| v.value).collect::<Vec<_>>())
+    }
+
+    /// `x` moved into the bounds: each variable into its own, a sinusoid's sine and
+    /// cosine parts scaled back onto their amplitude bound (the phase kept).
+    pub fn clamp(&self, x: &[f64]) -> Vec<f64> {
+        let mut y: Vec<f64> = x.iter().enumerate().map(|(k, v)| v.clamp(self.lower[k], self.upper[k])).collect();
+        for (k, slot) in self.slots.iter().enumerate() {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                let (a, bound) = (x[k].hypot(x[k + 1]), self.bound_of(amplitude));
+                if a > bound {
+                    y[k] = x[k] * bound / a;
+                    y[k + 1] = x[k + 1] * bound / a;
+                }
+            }
+        }
+        y
+    }
+
+    /// The free design variables whose values in `x` (the optimizer's variables,
+    /// before clamping) lie outside their bounds, in the case's terms: a plain
+    /// variable beyond its bounds, a sinusoid's amplitude above its bound. One line
+    /// each, naming the variable, its value and its bounds.
+    pub fn out_of_bounds(&self, x: &[f64]) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, slot) in self.slots.iter().enumerate() {
+            match *slot {
+                Slot::Plain(_) if x[k] < self.lower[k] || x[k] > self.upper[k] => out.push(format!(
+                    "{} = {} is outside its bounds [{}, {}]",
+                    self.variables[k].name,
+                    shown(x[k]),
+                    self.lower[k],
+                    self.upper[k]
+                )),
+                Slot::Harmonic { amplitude, sin: true, .. } => {
+                    // The amplitude comes back from its sine and cosine parts: 1e-12
+                    // relative absorbs that roundoff (40° at 60° gives 40.000000000000004).
+                    let (a, bound) = (x[k].hypot(x[k + 1]), self.bound_of(amplitude));
+                    if a > bound * (1.0 + 1e-12) {
+                        out.push(format!("{} = {} is above its bound {bound}", self.design[amplitude].name, shown(a)));
+                    }
+                }
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// The steps whose KS_i is constrained (empty without the deflection
+    /// constraint): the averaging window, but its last step when the window spans a
+    /// whole number of periods (KS there repeats the first step's).
+    pub fn deflection_steps(&self) -> Vec<usize> {
+        if !self.settings.deflection {
+            return Vec::new();
+        }
+        let t = &self.params.time;
+        let whole = t.steps_per_period > 0 && (t.steps - t.average_from).is_multiple_of(t.steps_per_period);
+        (t.average_from..if whole { t.steps } else { t.steps + 1 }).collect()
+    }
+
+    /// Every design variable's value (case units) at the optimizer's point `x`: the
+    /// fixed ones at the case's values, a `sin_cos` pair turned back into amplitude
+    /// and phase. Below 1e-6 of its bound a sinusoid's amplitude is held there: at
+    /// zero amplitude the phase is undefined and the chain rule of [`Problem::evaluate`]
+    /// divides by the amplitude (the values differ by 1e-6 of the bound).
+    pub fn design_at(&self, x: &[f64]) -> Vec<f64> {
+        let mut d: Vec<f64> = self.design.iter().map(|v| v.value).collect();
+        for (k, slot) in self.slots.iter().enumerate() {
+            match *slot {
+                Slot::Plain(j) => d[j] = x[k],
+                Slot::Harmonic { amplitude, phase, sin: true } => {
+                    let (a, b) = (x[k], x[k + 1]);
+                    let floor = 1e-6 * self.bound_of(amplitude);
+                    d[amplitude] = a.hypot(b).max(floor);
+                    d[phase] = if a == 0.0 && b == 0.0 { self.design[phase].value } else { b.atan2(a).to_degrees() };
+                }
+                Slot::Harmonic { sin: false, .. } => {}
+            }
+        }
+        d
+    }
+
+    /// The case's parameters with the variables set to `x` (case units).
+    pub fn params_at(&self, x: &[f64]) -> Params<f64> {
+        let d = self.design_at(x);
+        let vars = &self.design;
+        self.params.map_morphing(|mode, index, &old| {
+            vars.iter().position(|v| v.mode == mode && v.index == index).map_or(old, |k| d[k] * vars[k].scale)
+        })
+    }
+
+    /// [`Problem::evaluate`] with `gradient`, else [`Problem::evaluate_value`]: what
+    /// [`optimize_until`] asks of each point.
+    pub fn evaluate_as(&self, x: &[f64], gradient: bool) -> Result<Evaluation, SolveError> {
+        if gradient { self.evaluate(x) } else { self.evaluate_value(x) }
+    }
+
+    /// Simulate at `x` without gradients (one plain simulation).
+    pub fn evaluate_value(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
+        let g = Gradients { variables: self.variables.clone(), ..values(&self.params_at(x))? };
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        Ok(Evaluation { x: x.to_vec(), g, violation, gradient: false })
+    }
+
+    /// Simulate with gradients at `x` (gradients with respect to the optimizer's
+    /// variables: the design gradients through the chain rule of `a`, `b` → `A`, `φ`).
+    pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
+        let d = self.design_at(x);
+        let g = gradients(&self.params_at(x), Method::Direct)?;
+        let chain = |grad: &[f64]| -> Vec<f64> {
+            self.slots
+                .iter()
+                .map(|slot| match *slot {
+                    Slot::Plain(j) => grad[j],
+                    Slot::Harmonic { amplitude, phase, sin } => {
+                        let (amp, ph) = (d[amplitude], d[phase].to_radians());
+                        let (s, c) = ph.sin_cos();
+                        // ∂A/∂a = cos φ, ∂A/∂b = sin φ; ∂φ/∂a = −sin φ / A, ∂φ/∂b = cos φ / A (rad).
+                        let (da, dp) = if sin { (c, -s / amp) } else { (s, c / amp) };
+                        grad[amplitude] * da + grad[phase] * dp.to_degrees()
+                    }
+                })
+                .collect()
+        };
+        let g = Gradients {
+            variables: self.variables.clone(),
+            cl: (g.cl.0, chain(&g.cl.1)),
+            ct: (g.ct.0, chain(&g.ct.1)),
+            cp: (g.cp.0, chain(&g.cp.1)),
+            efficiency: (g.efficiency.0, chain(&g.efficiency.1)),
+            ks: g.ks.iter().map(|(i, v, d)| (*i, *v, chain(d))).collect(),
+        };
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        Ok(Evaluation { x: x.to_vec(), g, violation, gradient: true })
+    }
+
+    /// How many constraints [`Problem::constraints`] returns.
+    pub(super) fn constraint_count(&self) -> usize {
+        let harmonic = self.slots.iter().filter(|s| matches!(s, Slot::Harmonic { sin: true, .. })).count();
+        usize::from(self.settings.lift != Limit::None)
+            + usize::from(self.settings.thrust != Limit::None)
+            + self.deflection_steps().len()
+            + harmonic
+    }
+
+    /// Constraint values (≤ 0 feasible) and gradients (case units): lift and thrust
+    /// relative to their limits, `(limit − C)/|limit|` (`|baseline|` for a limit of
+    /// zero), KS, and for each `sin_cos`
+    /// pair `(a² + b²)/bound² − 1` (the amplitude bound). Dimensionless and of order
+    /// one, as the objective: SLSQP starts its Hessian at the identity and applies one
+    /// tolerance to every constraint.
+    pub(super) fn constraints(&self, x: &[f64], g: &Gradients) -> Vec<(f64, Vec<f64>)> {
+        // (limit − value)/|limit|: the gradient −d/|limit|.
+        let below = |min: f64, base: f64, (value, d): &(f64, Vec<f64>)| {
+            let r = magnitude(min, base);
+            ((min - value) / r, d.iter().map(|x| -x / r).collect::<Vec<f64>>())
+        };
+        let mut c = Vec::new();
+        if let Some(min) = self.settings.lift.value(self.baseline.cl) {
+            c.push(below(min, self.baseline.cl, &g.cl));
+        }
+        if let Some(min) = self.settings.thrust.value(self.baseline.ct) {
+            c.push(below(min, self.baseline.ct, &g.ct));
+        }
+        let steps = self.deflection_steps();
+        c.extend(g.ks.iter().filter(|(i, _, _)| steps.contains(i)).map(|(_, v, d)| (*v, d.clone())));
+        for (k, slot) in self.slots.iter().enumerate() {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                let b2 = self.bound_of(amplitude).powi(2);
+                let mut d = vec![0.0; if g.cl.1.is_empty() { 0 } else { x.len() }];
+                if !d.is_empty() {
+                    d[k] = 2.0 * x[k] / b2;
+                    d[k + 1] = 2.0 * x[k + 1] / b2;
+                }
+                c.push(((x[k] * x[k] + x[k + 1] * x[k + 1]) / b2 - 1.0, d));
+            }
+        }
+        c
+    }
+}
+
+/// A value for a message: nine decimals at most, trailing zeros dropped (an amplitude
+/// rebuilt from its sine and cosine parts reads 40, not 39.99999999999999).
+fn shown(v: f64) -> String {
+    let s = format!("{v:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
+
+/// The size a limit or an objective is measured against: `|v|`, else `|fallback|`
+/// (a limit of zero), else 1.
+pub(super) fn magnitude(v: f64, fallback: f64) -> f64 {
+    [v, fallback, 1.0].into_iter().map(f64::abs).find(|m| m.is_finite() && *m > 1e-12).unwrap_or(1.0)
+}

@@ -1,0 +1,73 @@
+//! The PNG export of the last cycle: one frame drawn and written per UI frame, so the
+//! window stays responsive.
+
+use super::App;
+use crate::output;
+use crate::view::headless::frame_png;
+use crate::view::render::Target;
+use crate::view::scene::{Frame, Mesh};
+use anyhow::Context;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The PNG export of the last cycle, one frame per UI frame.
+pub(super) struct Export {
+    pub(super) dir: PathBuf,
+    pub(super) frames: Vec<Arc<Frame>>,
+    pub(super) next: usize,
+    pub(super) target: Option<Target>,
+}
+
+impl App {
+    pub(super) fn start_export(&mut self, dir: PathBuf) {
+        if self.gpu.is_none() || self.camera.is_none() {
+            self.st.error = Some("export needs the 3D view, and this window has no GPU device".into());
+            return;
+        }
+        let Some(s) = &self.snap else { return };
+        let spp = s.steps_per_period.max(1);
+        let last = s.step();
+        // The last period, its first instant once (t/T = 0 and 1 are the same phase).
+        let first = last.saturating_sub(spp - 1);
+        let Some(frames) = s.frames.get(first..=last).filter(|f| !f.is_empty()).map(<[_]>::to_vec) else {
+            self.st.error = Some("nothing to export yet: no step has been computed".into());
+            return;
+        };
+        if let Err(e) = std::fs::create_dir_all(&dir) {
+            self.st.error = Some(format!("{}: cannot create: {e}", dir.display()));
+            return;
+        }
+        self.st.status = format!("exporting {} frames to {}", frames.len(), dir.display());
+        self.export = Some(Export { dir, frames, next: 0, target: None });
+    }
+
+    pub(super) fn export_one(&mut self) {
+        let (Some(ex), Some(gpu), Some(cam)) = (self.export.as_mut(), self.gpu.as_mut(), self.camera) else {
+            self.export = None;
+            return;
+        };
+        let Some(frame) = ex.frames.get(ex.next) else {
+            self.st.status = format!("exported {} frames to {}", ex.frames.len(), ex.dir.display());
+            self.export = None;
+            self.drawn = None;
+            return;
+        };
+        let target = ex.target.get_or_insert_with(|| Target::new(&gpu.device, (1280, 720)));
+        gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales));
+        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("export") });
+        gpu.renderer.render(&gpu.queue, &mut enc, target, &cam);
+        gpu.queue.submit([enc.finish()]);
+        let path = ex.dir.join(format!("frame_{:05}.png", ex.next));
+        let written =
+            target.read_rgba(&gpu.device, &gpu.queue).and_then(|img| frame_png(img, frame, self.scales)).and_then(
+                |png| output::write_atomic(&path, &png).with_context(|| format!("{}: cannot write", path.display())),
+            );
+        if let Err(e) = written {
+            self.st.error = Some(format!("export stopped: {e:#}"));
+            self.export = None;
+        } else {
+            ex.next += 1;
+        }
+        self.drawn = None;
+    }
+}

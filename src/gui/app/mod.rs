@@ -1,0 +1,322 @@
+//! The window: eframe (winit + egui + egui-wgpu) around the panels of [`ui`], the
+//! solver thread of [`worker`](crate::gui::worker) and the 3D scene of [`render`](crate::view::render).
+//!
+//! Each frame: read the worker's events and newest snapshot, draw the panels (they
+//! return actions), carry out the actions, and draw the scene into a texture that the
+//! central panel shows. The scene is redrawn only when what it shows changed (a new
+//! step, the camera, the panel's size), so a paused window costs nothing.
+
+mod export;
+mod measure;
+mod viewport;
+
+use export::Export;
+use measure::Measure;
+
+use crate::case::Case;
+use crate::gui::ui::{self, Action, UiState};
+use crate::gui::worker::{Command, Event, RunState, Snapshot, Worker};
+use crate::output;
+use crate::view::render::{Camera, Renderer, Target};
+use crate::view::scene::Scales;
+use anyhow::{Context, Result};
+use eframe::egui;
+use eframe::egui_wgpu;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How the window was asked to run.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Take a screenshot through egui after this long, write it here, then close.
+    pub screenshot: Option<(PathBuf, Duration)>,
+    /// Measure frame times for this long (the case rerun continuously, one design
+    /// change half way), print them as JSON, then close.
+    pub measure: Option<Duration>,
+    /// Measure with the worker idle after its first run (the window's own cost).
+    pub measure_idle: bool,
+}
+
+struct Gpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    renderer: Renderer,
+    target: Target,
+    texture: egui::TextureId,
+}
+
+/// What the 3D texture shows: design, step, camera, pixels, colour scales.
+type DrawnKey = (u64, usize, Camera, (u32, u32), Scales);
+
+/// The workbench.
+pub struct App {
+    worker: Worker,
+    st: UiState,
+    snap: Option<Arc<Snapshot>>,
+    camera: Option<Camera>,
+    fitted: u64,
+    user_moved: bool,
+    drawn_panels: usize,
+    gpu: Option<Gpu>,
+    scales: Scales,
+    drawn: Option<DrawnKey>,
+    loop_clock: Instant,
+    export: Option<Export>,
+    options: Options,
+    measure: Option<Measure>,
+    started: Instant,
+    screenshot_requested: bool,
+    screenshot: Arc<std::sync::Mutex<Option<Arc<egui::ColorImage>>>>,
+}
+
+impl App {
+    /// Set up on the window's wgpu device and start the worker on `case`.
+    pub fn new(cc: &eframe::CreationContext<'_>, case: Case, path: &str, options: Options) -> Result<Self> {
+        let ctx = cc.egui_ctx.clone();
+        let worker = Worker::spawn(case.clone(), Arc::new(move || ctx.request_repaint()))
+            .context("cannot start the solver thread")?;
+        let gpu = cc.wgpu_render_state.as_ref().map(|rs| {
+            let target = Target::new(&rs.device, (640, 480));
+            let texture =
+                rs.renderer.write().register_native_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear);
+            Gpu {
+                device: rs.device.clone(),
+                queue: rs.queue.clone(),
+                egui_renderer: Arc::clone(&rs.renderer),
+                renderer: Renderer::new(&rs.device),
+                target,
+                texture,
+            }
+        });
+        let now = Instant::now();
+        let measure = options.measure.map(|d| Measure {
+            until: now + d,
+            change_at: now + d / 2,
+            changed: None,
+            first_new_frame_s: None,
+            new_cycle_done_s: None,
+            intervals: Vec::new(),
+            panels: Vec::new(),
+            ui_seconds: Vec::new(),
+            scene_seconds: Vec::new(),
+            last: None,
+            max_wake_panels: 0,
+            reported: false,
+        });
+        Ok(Self {
+            worker,
+            st: UiState::new(case, path),
+            snap: None,
+            camera: None,
+            fitted: 0,
+            user_moved: false,
+            drawn_panels: 0,
+            gpu,
+            scales: Scales { dcp: 1.0, gamma: 1.0 },
+            drawn: None,
+            loop_clock: now,
+            export: None,
+            options,
+            measure,
+            started: now,
+            screenshot_requested: false,
+            screenshot: Arc::default(),
+        })
+    }
+
+    /// The newest snapshot the window has read.
+    pub fn snapshot(&self) -> Option<&Arc<Snapshot>> {
+        self.snap.as_ref()
+    }
+
+    /// The panels' state (the design being edited, errors, playback).
+    pub fn ui_state(&self) -> &UiState {
+        &self.st
+    }
+
+    /// Make `case` the design and run it, as loading a file does (the view is
+    /// fitted again, the shown step follows the run, old errors and gradients go).
+    pub fn set_case(&mut self, case: Case) {
+        self.st.case = case.clone();
+        self.st.committed = case.clone();
+        self.st.view = None;
+        self.st.error = None;
+        self.st.gradient = None;
+        self.camera = None;
+        self.user_moved = false;
+        if let Err(e) = self.worker.send(Command::SetCase(Box::new(case))) {
+            self.st.error = Some(e);
+        }
+    }
+
+    fn apply(&mut self, actions: Vec<Action>) {
+        for a in actions {
+            match a {
+                Action::Worker(c) => {
+                    if let Err(e) = self.worker.send(c) {
+                        self.st.error = Some(e);
+                    }
+                }
+                Action::Save(path) => {
+                    let text = self.st.case.to_toml_string();
+                    match output::write_atomic(&path, text.as_bytes()) {
+                        Ok(()) => self.st.status = format!("saved {}", path.display()),
+                        Err(e) => self.st.error = Some(format!("{}: cannot write: {e}", path.display())),
+                    }
+                }
+                Action::Load(path) => match Case::load(&path, &[]) {
+                    Ok(case) => {
+                        self.set_case(case);
+                        self.st.status = format!("loaded {}", path.display());
+                    }
+                    Err(e) => self.st.error = Some(e.to_string()),
+                },
+                Action::Export(dir) => self.start_export(dir),
+                Action::StopOptimizing => self.worker.stop_optimizing(),
+                Action::ResetCamera => {
+                    self.camera = None;
+                    self.user_moved = false;
+                }
+            }
+        }
+    }
+}
+
+impl eframe::App for App {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let t0 = Instant::now();
+        for e in self.worker.events() {
+            match e {
+                Event::Finished { means, seconds, .. } => {
+                    self.loop_clock = Instant::now();
+                    self.st.status = format!(
+                        "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {:.4}",
+                        means.cl, means.ct, means.cp, means.efficiency
+                    );
+                }
+                Event::Failed { message, .. } => self.st.error = Some(message),
+                Event::Warning(message) => {
+                    self.st.error = Some(message);
+                    self.st.gradient_pending = false;
+                    self.st.optimizing = None;
+                }
+                // The job goes on: the window stays busy.
+                Event::Notice(message) => self.st.error = Some(message),
+                Event::Gradient { generation, gradients, seconds } => {
+                    self.st.gradient_pending = false;
+                    self.st.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());
+                    // A gradient of a design replaced meanwhile is not drawn on the new one.
+                    if self.snap.as_ref().is_none_or(|s| s.generation == generation) {
+                        self.st.gradient = Some((generation, *gradients));
+                    }
+                }
+                Event::OptimizerStep { evaluation, of, efficiency, violation } => {
+                    self.st.optimizing = Some((evaluation, of, efficiency, violation));
+                }
+                Event::Optimized { case, efficiency, baseline, feasible, status } => {
+                    self.st.optimizing = None;
+                    self.st.committed = (*case).clone();
+                    self.st.case = *case;
+                    self.st.view = None;
+                    self.st.gradient = None;
+                    self.st.optimized = Some(format!(
+                        "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
+                        if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
+                    ));
+                }
+            }
+        }
+        let snap = self.worker.latest();
+        if let Some(s) = &snap
+            && self.snap.as_ref().is_none_or(|old| old.generation != s.generation || old.frames.len() != s.frames.len())
+        {
+            // Colour scales over the whole run, so colours compare from step to step.
+            self.scales = Scales::of(s.frames.iter().map(|f| f.as_ref()));
+        }
+        self.snap = snap;
+        let snap = self.snap.clone();
+        let shown = snap.as_deref().map(|s| self.shown(s));
+        let mut actions = ui::shortcuts(ui.ctx(), &mut self.st, snap.as_deref());
+        egui::Panel::left("controls").default_size(330.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("flapwing");
+                if let Some(e) = &self.st.error {
+                    ui.colored_label(egui::Color32::from_rgb(190, 20, 20), format!("Error: {e}"));
+                    if ui.small_button("dismiss").clicked() {
+                        self.st.error = None;
+                    }
+                }
+                if !self.st.status.is_empty() {
+                    ui.label(&self.st.status);
+                }
+                ui.separator();
+                actions.extend(ui::playback(ui, &mut self.st, snap.as_deref()));
+                egui::CollapsingHeader::new("Case").default_open(true).show(ui, |ui| {
+                    actions.extend(ui::parameters(ui, &mut self.st));
+                });
+                egui::CollapsingHeader::new("Morphing (bounds in red)").default_open(true).show(ui, |ui| {
+                    actions.extend(ui::morphing(ui, &mut self.st));
+                });
+                egui::CollapsingHeader::new("Gradient and optimization").default_open(true).show(ui, |ui| {
+                    actions.extend(ui::optimization(ui, &mut self.st));
+                });
+                egui::CollapsingHeader::new("Files").default_open(true).show(ui, |ui| {
+                    actions.extend(ui::files(ui, &mut self.st));
+                });
+                ui.small("drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view");
+            });
+        });
+        egui::Panel::bottom("plots").default_size(220.0).resizable(true).show(ui, |ui| {
+            ui::loads(ui, &mut self.st, snap.as_deref(), shown);
+        });
+        egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, shown));
+        self.apply(actions);
+        if self.export.is_some() {
+            self.export_one();
+            ui.ctx().request_repaint();
+        }
+        if snap.as_ref().is_some_and(|s| s.state == RunState::Done) && self.st.loop_cycle && self.st.view.is_none() {
+            ui.ctx().request_repaint_after(Duration::from_millis(30));
+        }
+        self.screenshot_tick(ui);
+        self.measure_tick(ui.ctx(), t0.elapsed().as_secs_f64());
+    }
+}
+
+/// Open the window on `case` (blocking until it closes).
+pub fn run(case: Case, path: &str, options: Options) -> Result<()> {
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size(window_size()).with_title("flapwing"),
+        renderer: eframe::Renderer::Wgpu,
+        // Dithering costs a noise evaluation per pixel in a software rasterizer, and
+        // nothing here has gradients that band.
+        dithering: false,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            surface: egui_wgpu::SurfaceConfig::LOW_LATENCY,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let path = path.to_string();
+    eframe::run_native(
+        "flapwing",
+        native,
+        Box::new(move |cc| {
+            let app = App::new(cc, case, &path, options)
+                .map_err(|e| -> Box<dyn std::error::Error + Send + Sync> { e.into() })?;
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
+}
+
+/// Window size in points: `FLAPWING_WINDOW=WxH` (default 1280x800; for measuring how
+/// the frame time scales with the pixels).
+fn window_size() -> [f32; 2] {
+    std::env::var("FLAPWING_WINDOW")
+        .ok()
+        .and_then(|s| crate::view::headless::parse_size(&s).ok())
+        .map_or([1280.0, 800.0], |(w, h)| [w as f32, h as f32])
+}

@@ -12,9 +12,13 @@ use flapwing::core::sensitivity::{Gradients, Method, gradients};
 /// dominated by undeflected leading-edge nodes has gradients of 1e-19, pure roundoff).
 fn worst(a: &Gradients, b: &Gradients) -> f64 {
     let mut worst: f64 = 0.0;
-    let mut pairs =
-        vec![(&a.cl.1, &b.cl.1), (&a.ct.1, &b.ct.1), (&a.cp.1, &b.cp.1), (&a.efficiency.1, &b.efficiency.1)];
-    pairs.extend(a.ks.iter().zip(&b.ks).map(|(x, y)| (&x.2, &y.2)));
+    let mut pairs = vec![
+        (&a.cl.gradient, &b.cl.gradient),
+        (&a.ct.gradient, &b.ct.gradient),
+        (&a.cp.gradient, &b.cp.gradient),
+        (&a.efficiency.gradient, &b.efficiency.gradient),
+    ];
+    pairs.extend(a.ks.iter().zip(&b.ks).map(|(x, y)| (&x.1.gradient, &y.1.gradient)));
     for (x, y) in pairs {
         let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-8);
         for (p, q) in x.iter().zip(y) {
@@ -53,7 +57,7 @@ fn analytical_matches_finite_differences_for_sinusoids() {
         assert!(w < 1e-6, "{case} {sets:?}: direct vs fd {w:.2e}");
         // The dual run's real part is the simulation itself, up to the roundoff of its
         // own LU (faer factors the f64 runs).
-        assert!(rel(dual.cl.0, fd.cl.0) < 1e-12, "values {} vs {}", dual.cl.0, fd.cl.0);
+        assert!(rel(dual.cl.value, fd.cl.value) < 1e-12, "values {} vs {}", dual.cl.value, fd.cl.value);
     }
 }
 
@@ -103,7 +107,7 @@ fn direct_matches_dual_numbers_for_sinusoids() {
         eprintln!("{case} {sets:?}: direct vs dual {w:.2e}");
         assert!(w < 1e-10, "{case} {sets:?}: direct vs dual {w:.2e}");
         let (m, _) = run(p.clone());
-        assert!(rel(direct.cl.0, m.cl) < 1e-12 && rel(direct.efficiency.0, m.efficiency) < 1e-12);
+        assert!(rel(direct.cl.value, m.cl) < 1e-12 && rel(direct.efficiency.value, m.efficiency) < 1e-12);
     }
 }
 
@@ -148,7 +152,7 @@ fn gradient_units_are_per_degree() {
         *amplitude *= 1.0 + eps;
     }
     let (m, _) = run(q);
-    let predicted = g.ct.0 + eps * 45.0 * g.ct.1[0];
+    let predicted = g.ct.value + eps * 45.0 * g.ct.gradient[0];
     assert!((m.ct - predicted).abs() < 1e-8 * m.ct.abs().max(1.0), "{} vs {predicted}", m.ct);
 }
 
@@ -189,7 +193,9 @@ fn modal_sensitivity_sums_to_the_design_gradient() {
     let g = gradients(&p, Method::Dual).expect("dual run");
     let (dt, period) = (p.dt_s(), p.period_s());
     let phase = 90f64.to_radians();
-    for (k, (value, grad)) in [&g.cl, &g.ct, &g.cp, &g.efficiency].into_iter().enumerate() {
+    for (k, flapwing::core::sensitivity::Function { value, gradient: grad }) in
+        [&g.cl, &g.ct, &g.cp, &g.efficiency].into_iter().enumerate()
+    {
         let chain: f64 = modal
             .steps
             .iter()

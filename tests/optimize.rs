@@ -18,7 +18,7 @@ fn twist_sinusoid_beats_the_baseline_at_k075() {
     let best = &outcome.history[outcome.best.expect("a feasible design")];
     assert!(best.violation <= CONSTRAINT_TOLERANCE);
     // The lift constraint is relative to the baseline's: (C_L0 − C_L)/C_L0 ≤ tolerance.
-    assert!(best.g.cl.0 >= problem.baseline.cl * (1.0 - CONSTRAINT_TOLERANCE));
+    assert!(best.g.cl.value >= problem.baseline.cl * (1.0 - CONSTRAINT_TOLERANCE));
     assert!(
         best.efficiency() > problem.baseline.efficiency + 0.1,
         "{} vs {}",
@@ -66,8 +66,8 @@ fn sin_cos_gradients_match_differences_and_live_at_zero_amplitude() {
         };
         let (plus, minus) = (shifted(1.0), shifted(-1.0));
         for (name, d, fd) in [
-            ("efficiency", e.g.efficiency.1[k], (plus.efficiency() - minus.efficiency()) / (2.0 * h)),
-            ("CL", e.g.cl.1[k], (plus.g.cl.0 - minus.g.cl.0) / (2.0 * h)),
+            ("efficiency", e.g.efficiency.gradient[k], (plus.efficiency() - minus.efficiency()) / (2.0 * h)),
+            ("CL", e.g.cl.gradient[k], (plus.g.cl.value - minus.g.cl.value) / (2.0 * h)),
         ] {
             assert!((d - fd).abs() < 1e-6 * d.abs().max(1e-6), "{name} d/d{}: {d} vs {fd}", names[k]);
         }
@@ -75,9 +75,9 @@ fn sin_cos_gradients_match_differences_and_live_at_zero_amplitude() {
     // At zero amplitude: the phase gradient is zero, the sin/cos ones are not.
     let polar = Problem::with_settings(p, Settings { sin_cos: false, ..Settings::default() }).expect("problem");
     let zero = polar.evaluate(&[0.0, 60.0]).expect("runs");
-    assert_eq!(zero.g.efficiency.1[1], 0.0, "phase gradient at zero amplitude");
+    assert_eq!(zero.g.efficiency.gradient[1], 0.0, "phase gradient at zero amplitude");
     let z = problem.evaluate(&[0.0, 0.0]).expect("runs");
-    assert!(z.g.efficiency.1.iter().all(|d| d.abs() > 1e-4), "{:?}", z.g.efficiency.1);
+    assert!(z.g.efficiency.gradient.iter().all(|d| d.abs() > 1e-4), "{:?}", z.g.efficiency.gradient);
 }
 
 /// `[optimize]` decides the problem: free variables (the others keep their values),
@@ -165,15 +165,16 @@ fn trial_points_are_plain_simulations() {
     assert!(!plain.is_empty(), "no trial point left plain: the test needs one");
     for e in &outcome.history {
         let n = if e.gradient { problem.variables.len() } else { 0 };
-        assert_eq!(e.g.efficiency.1.len(), n);
-        assert!(e.g.ks.iter().all(|(_, _, d)| d.len() == n));
+        assert_eq!(e.g.efficiency.gradient.len(), n);
+        assert!(e.g.ks.iter().all(|(_, f)| f.gradient.len() == n));
     }
     // A trial point's values against a gradient run there: the same simulation in
     // other arithmetic (the tangent kernel orders its operations differently), so
     // equal to roundoff amplified by the march, well within 1e-9.
     let t = plain[0];
     let full = problem.evaluate(&t.x).expect("runs");
-    for (a, b) in [(t.efficiency(), full.efficiency()), (t.g.cl.0, full.g.cl.0), (t.violation, full.violation)] {
+    for (a, b) in [(t.efficiency(), full.efficiency()), (t.g.cl.value, full.g.cl.value), (t.violation, full.violation)]
+    {
         assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-3), "{a} vs {b}");
     }
 }
@@ -262,8 +263,16 @@ fn the_deflection_constraint_covers_the_window() {
     assert_eq!((first.0, last.0), (10, 50));
     // The same body-frame shape at t and t + T, up to the roundoff of the schedule's
     // sin(ωt) one period apart (about 1e-15 relative; KS in chords is of order 0.1).
-    assert!((first.1 - last.1).abs() < 1e-12, "KS at steps 10 and 50: {} vs {}", first.1, last.1);
-    assert!((first.1 - middle.1).abs() > 1e-3, "KS does not vary over the window: the check above proves nothing");
+    assert!(
+        (first.1.value - last.1.value).abs() < 1e-12,
+        "KS at steps 10 and 50: {} vs {}",
+        first.1.value,
+        last.1.value
+    );
+    assert!(
+        (first.1.value - middle.1.value).abs() > 1e-3,
+        "KS does not vary over the window: the check above proves nothing"
+    );
     let none = Problem::with_settings(paper.params.clone(), Settings { deflection: false, ..Settings::default() })
         .expect("problem");
     assert!(none.deflection_steps().is_empty());

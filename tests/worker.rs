@@ -89,7 +89,7 @@ fn a_failing_design_reports_and_the_worker_lives_on() {
     bad.flight.speed_m_s = 1e200;
     worker.send(Command::SetCase(Box::new(bad))).expect("send");
     let failed = worker.wait_for(LONG, |s| s.state == RunState::Failed).expect("failed");
-    assert!(failed.error.as_deref().is_some_and(|e| e.contains("non-finite")), "{:?}", failed.error);
+    assert!(failed.error.as_ref().is_some_and(|e| e.to_string().contains("non-finite")), "{:?}", failed.error);
     let events = worker.events();
     assert!(events.iter().any(|e| matches!(e, Event::Failed { generation: 2, .. })), "{events:?}");
     worker.send(Command::SetCase(Box::new(coarse(0.4)))).expect("send");
@@ -154,8 +154,8 @@ fn the_gradient_command_answers_with_the_library_gradient() {
     // With no scheduled mode the answer is a warning, and the worker carries on.
     worker.send(Command::SetCase(Box::new(coarse(0.5)))).expect("send");
     worker.send(Command::Gradient).expect("send");
-    let w = next_event(&worker, |e| matches!(e, Event::Warning(_)));
-    assert!(matches!(&w, Event::Warning(m) if m.contains("no morphing mode")), "{w:?}");
+    let w = next_event(&worker, |e| matches!(e, Event::JobEnded { .. }));
+    assert!(matches!(&w, Event::JobEnded { error, .. } if error.to_string().contains("no morphing mode")), "{w:?}");
     worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation >= 2).expect("alive");
 }
 
@@ -194,7 +194,7 @@ fn a_start_outside_the_bounds_is_a_notice_and_the_optimization_goes_on() {
         .position(|e| matches!(e, Event::Notice(m) if m.contains("twist1.amplitude_deg = 60 is above its bound 45")));
     let first_step = seen.iter().position(|e| matches!(e, Event::OptimizerStep { .. }));
     assert!(notice.is_some() && notice < first_step, "{seen:?}");
-    assert!(!seen.iter().any(|e| matches!(e, Event::Warning(_))), "{seen:?}");
+    assert!(!seen.iter().any(|e| matches!(e, Event::JobEnded { .. })), "{seen:?}");
 }
 
 #[test]
@@ -205,7 +205,7 @@ fn stop_ends_an_optimization_early_and_keeps_its_best() {
     worker.stop_optimizing();
     let mut seen = events_until(&worker, |e| matches!(e, Event::Optimized { .. }));
     let Some(Event::Optimized { status, feasible, .. }) = seen.pop() else { unreachable!() };
-    assert_eq!(status, "stopped by the user");
+    assert_eq!(status.to_string(), "stopped by the user");
     assert!(feasible, "the feasible start (or better) is kept");
     let ran = seen.iter().filter(|e| matches!(e, Event::OptimizerStep { .. })).count();
     assert!(ran < 10, "stopped after {ran} of 200 simulations");

@@ -4,12 +4,31 @@
 
 use super::{BendCase, Case, TwistCase};
 use crate::core::optimize::Problem;
+use crate::core::params::Mode;
 use anyhow::Result;
 
 /// `n` spline knots sampling `amp sin(2π t/T + phase)` at t/T = k/n.
 pub fn sinusoid_knots(amp: f64, phase_deg: f64, n: usize) -> Vec<f64> {
     let tau = std::f64::consts::TAU;
     (0..n).map(|k| amp * (tau * k as f64 / n as f64 + phase_deg.to_radians()).sin()).collect()
+}
+
+/// The bound on mode `m`'s amplitude or knots in `case`'s `[optimize]` section (deg or
+/// chords; Table 1 by default).
+pub fn mode_bound(case: &Case, m: Mode) -> f64 {
+    let o = &case.optimize;
+    [o.twist1_bound_deg, o.twist2_bound_deg, o.bend1_bound_chords, o.bend2_bound_chords][m.index()]
+}
+
+/// Mode `m`'s schedule fields in `case`: (amplitude, phase, knots).
+pub fn schedule_fields(case: &mut Case, m: Mode) -> (&mut Option<f64>, &mut Option<f64>, &mut Option<Vec<f64>>) {
+    let mo = &mut case.morphing;
+    match m {
+        Mode::Twist1 => (&mut mo.twist1.amplitude_deg, &mut mo.twist1.phase_deg, &mut mo.twist1.knots_deg),
+        Mode::Twist2 => (&mut mo.twist2.amplitude_deg, &mut mo.twist2.phase_deg, &mut mo.twist2.knots_deg),
+        Mode::Bend1 => (&mut mo.bend1.amplitude_chords, &mut mo.bend1.phase_deg, &mut mo.bend1.knots_chords),
+        Mode::Bend2 => (&mut mo.bend2.amplitude_chords, &mut mo.bend2.phase_deg, &mut mo.bend2.knots_chords),
+    }
 }
 
 /// Copy the schedules of `from` into `into` for every mode `into` schedules, converting

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// A case-file problem: which file, which key, why.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CaseError {
     /// The file could not be read.
     #[error("{file}: cannot read: {reason}")]

@@ -4,7 +4,7 @@
 use super::{BendCase, CamberCode, Case, CaseError, LimitCase, Sinusoids, TwistCase};
 use crate::core::optimize::{Limit, Settings};
 use crate::core::params::{
-    Camber, MeshParams, Mode, ModeShape, Morphing, Motion, Params, TimeParams, WakeParams, Wing,
+    Camber, MeshParams, ModeShape, MorphMode, Morphing, Motion, Params, TimeParams, WakeParams, Wing,
 };
 use crate::core::schedule::Schedule;
 
@@ -130,16 +130,16 @@ impl Case {
     fn morphing(&self, v: &Validator, c: f64, span: f64) -> Result<Morphing<f64>, CaseError> {
         let p2 = vec![0.0, 0.0, 15.0, -28.0, 12.0];
         let mo = &self.morphing;
-        let twist = |name: &str, t: &TwistCase, default: Vec<f64>| -> Result<Mode<f64>, CaseError> {
+        let twist = |name: &str, t: &TwistCase, default: Vec<f64>| -> Result<MorphMode<f64>, CaseError> {
             let key = format!("morphing.{name}");
             let schedule =
                 schedule(v, &key, t.amplitude_deg, t.phase_deg, t.knots_deg.as_deref(), "_deg", 1f64.to_radians())?;
-            Ok(Mode { shape: shape(v, &key, t.shape.as_ref(), default)?, schedule })
+            Ok(MorphMode { shape: shape(v, &key, t.shape.as_ref(), default)?, schedule })
         };
-        let bend = |name: &str, b: &BendCase, default: Vec<f64>| -> Result<Mode<f64>, CaseError> {
+        let bend = |name: &str, b: &BendCase, default: Vec<f64>| -> Result<MorphMode<f64>, CaseError> {
             let key = format!("morphing.{name}");
             let schedule = schedule(v, &key, b.amplitude_chords, b.phase_deg, b.knots_chords.as_deref(), "_chords", c)?;
-            Ok(Mode { shape: shape(v, &key, b.shape.as_ref(), default)?, schedule })
+            Ok(MorphMode { shape: shape(v, &key, b.shape.as_ref(), default)?, schedule })
         };
         let out = Morphing {
             twist1: twist("twist1", &mo.twist1, vec![0.0, 1.0])?,
@@ -148,7 +148,7 @@ impl Case {
             bend2: bend("bend2", &mo.bend2, p2)?,
         };
         // Foreshortening needs the tip deflection below the semispan (modes docs).
-        let peak = |m: &Mode<f64>| {
+        let peak = |m: &MorphMode<f64>| {
             let a = match &m.schedule {
                 Schedule::None => 0.0,
                 Schedule::Sinusoid { amplitude, .. } => amplitude.abs(),

@@ -3,8 +3,8 @@
 
 use super::open;
 use anyhow::{Context, Result, bail};
-use flapwing::core::params::Params;
-use flapwing::core::sensitivity::{Method, ModalSensitivity, design_variables, gradients};
+use flapwing::core::params::{Mode, Params};
+use flapwing::core::sensitivity::{Function, Method, ModalSensitivity, design_variables, gradients};
 use flapwing::core::solver::Simulation;
 use flapwing::output;
 use std::path::{Path, PathBuf};
@@ -70,10 +70,10 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) 
     let keep: Vec<usize> =
         (0..g.variables.len()).filter(|&k| only.is_empty() || only.contains(&g.variables[k].name)).collect();
     let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
-    let func = |(value, grad): &(f64, Vec<f64>)| serde_json::json!({ "value": value, "gradient": pick(grad) });
+    let func = |f: &Function| serde_json::json!({ "value": f.value, "gradient": pick(&f.gradient) });
     let ks: Vec<_> =
         g.ks.iter()
-            .map(|(step, value, grad)| serde_json::json!({ "step": step, "value": value, "gradient": pick(grad) }))
+            .map(|(step, f)| serde_json::json!({ "step": step, "value": f.value, "gradient": pick(&f.gradient) }))
             .collect();
     let json = serde_json::json!({
         "case": path.display().to_string(),
@@ -100,9 +100,9 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) 
         "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
         path.display(),
         keep.len(),
-        g.cl.1[keep[0]],
-        g.ct.1[keep[0]],
-        g.efficiency.1[keep[0]],
+        g.cl.gradient[keep[0]],
+        g.ct.gradient[keep[0]],
+        g.efficiency.gradient[keep[0]],
         seconds,
         file.display()
     );
@@ -114,14 +114,13 @@ fn write_modal(params: &Params<f64>, dir: &Path) -> Result<()> {
     let s = flapwing::core::sensitivity::modal_sensitivity(params)?;
     let spp = params.time.steps_per_period as f64;
     let from = params.time.average_from;
-    let names = ["twist1", "twist2", "bend1", "bend2"];
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(["step", "t_over_T", "cycle_t_over_T", "mode", "dCL", "dCT", "dCP", "defficiency"])?;
-    for (m, name) in names.iter().enumerate() {
-        for (&j, d) in s.steps.iter().zip(&s.d[m]) {
+    for mode in Mode::ALL {
+        for (&j, d) in s.steps.iter().zip(&s.d[mode.index()]) {
             let mut row =
                 vec![j.to_string(), format!("{:.6}", j as f64 / spp), format!("{:.6}", (j as f64 - from as f64) / spp)];
-            row.push(name.to_string());
+            row.push(mode.name().to_string());
             row.extend(d.iter().map(|x| format!("{x:.9e}")));
             w.write_record(&row)?;
         }

@@ -5,7 +5,7 @@ use super::open;
 use anyhow::{Context, Result, bail};
 use flapwing::case::Case;
 use flapwing::case::edit::case_at;
-use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Outcome, Problem, Settings, optimize};
+use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Outcome, Problem, Settings, Warning, optimize};
 use flapwing::output;
 use flapwing::output::figures::{FIGURES, optimum_figures};
 use std::path::{Path, PathBuf};
@@ -190,7 +190,7 @@ pub fn optimize_case(
     let settings = case.optimize_settings()?;
     let problem =
         Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
-    let (x0, mut warnings) = starting_point(&problem, warm, settings)?;
+    let (x0, start_warnings) = starting_point(&problem, warm, settings)?;
     let started = Instant::now();
     let name = path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned());
     let count = starts.count.max(1);
@@ -205,7 +205,8 @@ pub fn optimize_case(
     };
     let outcome = runs.swap_remove(chosen).0;
     let feasible = outcome.best.is_some();
-    warnings.extend(outcome_warnings(&outcome, max_iter, dir));
+    let mut warnings: Vec<String> =
+        start_warnings.iter().chain(&outcome.warnings(max_iter)).map(|w| said(w, feasible, dir)).collect();
     let best = &outcome.history[outcome.chosen().unwrap_or(0)];
     let optimum = case_at(case, &problem, &best.x)?;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -246,11 +247,11 @@ pub fn optimize_case(
     let b = problem.baseline;
     let summary = serde_json::json!({
         "case": path.display().to_string(),
-        "efficiency": best.efficiency(), "CL": best.g.cl.0, "CT": best.g.ct.0, "CP": best.g.cp.0,
+        "efficiency": best.efficiency(), "CL": best.g.cl.value, "CT": best.g.ct.value, "CP": best.g.cp.value,
         "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
         "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
         "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
-        "seconds": seconds, "status": outcome.status,
+        "seconds": seconds, "status": outcome.status.to_string(),
         "chosen_start": chosen, "starts": results,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
@@ -260,16 +261,16 @@ pub fn optimize_case(
     Ok(Optimized {
         optimum,
         efficiency: best.efficiency(),
-        cl: best.g.cl.0,
-        ct: best.g.ct.0,
-        cp: best.g.cp.0,
+        cl: best.g.cl.value,
+        ct: best.g.ct.value,
+        cp: best.g.cp.value,
         baseline: [b.efficiency, b.cl, b.ct, b.cp],
         feasible,
         iterations: outcome.iterations,
         gradients: outcome.gradients,
         simulations: outcome.simulations,
         seconds,
-        status: outcome.status,
+        status: outcome.status.to_string(),
         starts: results,
         chosen_start: chosen,
         free: problem.variables.len(),
@@ -279,7 +280,7 @@ pub fn optimize_case(
 
 /// The start: the case's variables, those the warm start names replaced by its
 /// values, clamped onto the bounds (with a warning per variable that was outside).
-fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) -> Result<(Vec<f64>, Vec<String>)> {
+fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) -> Result<(Vec<f64>, Vec<Warning>)> {
     let mut x0: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
     if let Some(w) = warm {
         let all = Settings { free: None, ..settings };
@@ -289,12 +290,7 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
         }
     }
     // A start beyond a bound starts at the bound, and the user is told.
-    let warnings: Vec<String> = problem
-        .out_of_bounds(&x0)
-        .into_iter()
-        .map(|w| format!("the start's {w}: started from within the bounds"))
-        .collect();
-    Ok((problem.clamp(&x0), warnings))
+    Ok((problem.clamp(&x0), problem.start_warnings(&x0)))
 }
 
 /// SLSQP from `x0` and from `starts.count − 1` random designs (within
@@ -356,7 +352,7 @@ fn start_result(s: usize, o: &Outcome, seconds: f64) -> StartResult {
         plain_simulations: o.simulations,
         failed_evaluations: o.failures.len(),
         seconds,
-        status: if o.history.is_empty() { "cannot be simulated".into() } else { o.status.clone() },
+        status: if o.history.is_empty() { "cannot be simulated".into() } else { o.status.to_string() },
     }
 }
 
@@ -376,32 +372,19 @@ fn choose(results: &[StartResult]) -> Option<usize> {
         .map(|r| r.start)
 }
 
-/// What the user should know about the kept run: failed evaluations, an early end,
-/// the evaluation limit, no feasible design.
-fn outcome_warnings(outcome: &Outcome, max_iter: u32, dir: &Path) -> Vec<String> {
-    let mut warnings = Vec::new();
-    let feasible = outcome.best.is_some();
-    if let Some((_, why)) = outcome.failures.first() {
-        warnings.push(format!(
-            "{} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
-            outcome.failures.len()
-        ));
-    }
+/// Warning `w` as the command line says it: what it means for the folder written
+/// (`dir`; `feasible`: whether the kept design satisfies every constraint).
+fn said(w: &Warning, feasible: bool, dir: &Path) -> String {
     let kind = if feasible { "feasible" } else { "(least-violating)" };
-    if let Some(why) = outcome.status.strip_prefix("stopped: ") {
-        warnings.push(format!("SLSQP ended early ({why}); the best {kind} design so far is written"));
-    }
-    if outcome.at_evaluation_limit() {
-        warnings.push(format!(
-            "stopped at the evaluation limit ({max_iter}) before SLSQP's tolerances were met; the best {kind} design so \
-             far is written (go on from it with --warm-start {})",
+    match w {
+        Warning::EndedEarly(_) => format!("{w}; the best {kind} design so far is written"),
+        Warning::EvaluationLimit(_) => format!(
+            "{w}; the best {kind} design so far is written (go on from it with --warm-start {})",
             dir.join("optimum.toml").display()
-        ));
+        ),
+        Warning::Infeasible => format!("{w}; wrote the least-violating one"),
+        _ => w.to_string(),
     }
-    if !feasible {
-        warnings.push("no feasible design found; wrote the least-violating one".into());
-    }
-    warnings
 }
 
 /// `iterations.csv`: each design point's efficiency, means, violation and design
@@ -416,7 +399,9 @@ fn iterations_csv(problem: &Problem, outcome: &Outcome) -> Result<Vec<u8>> {
     w.write_record(&header)?;
     for (i, e) in outcome.history.iter().enumerate() {
         let mut row = vec![(i + 1).to_string()];
-        row.extend([e.efficiency(), e.g.cl.0, e.g.ct.0, e.g.cp.0, e.violation].iter().map(|x| format!("{x:.9e}")));
+        row.extend(
+            [e.efficiency(), e.g.cl.value, e.g.ct.value, e.g.cp.value, e.violation].iter().map(|x| format!("{x:.9e}")),
+        );
         row.extend(problem.design_at(&e.x).iter().map(|x| format!("{x:.9e}")));
         w.write_record(&row)?;
     }

@@ -58,7 +58,7 @@ pub fn morph_into<T: Real>(mesh: &BodyMesh, morphing: &Morphing<T>, q: [T; 4], o
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::params::{Camber, MeshParams, Mode, ModeShape, Spacing, Wing};
+    use crate::core::params::{Camber, MeshParams, ModeShape, MorphMode, Spacing, Wing};
     use crate::core::schedule::Schedule;
 
     fn mesh() -> BodyMesh {
@@ -75,7 +75,7 @@ mod tests {
 
     fn morphing() -> Morphing<f64> {
         let p2 = vec![0.0, 0.0, 15.0, -28.0, 12.0];
-        let mode = |c: Vec<f64>| Mode { shape: ModeShape { coefficients: c }, schedule: Schedule::None };
+        let mode = |c: Vec<f64>| MorphMode { shape: ModeShape { coefficients: c }, schedule: Schedule::None };
         Morphing {
             twist1: mode(vec![0.0, 1.0]),
             twist2: mode(p2.clone()),

@@ -123,9 +123,49 @@ impl ModeShape {
     }
 }
 
+/// Which of the paper's four morphing modes (Eqs 29–31): the same identity in the
+/// core, the case file, the command line and the window.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// First twisting mode θ1.
+    Twist1,
+    /// Second twisting mode θ2.
+    Twist2,
+    /// First bending mode δ1.
+    Bend1,
+    /// Second bending mode δ2.
+    Bend2,
+}
+
+impl Mode {
+    /// The four, in the order of the paper, of [`Morphing::modes`] and of the bounds.
+    pub const ALL: [Mode; 4] = [Mode::Twist1, Mode::Twist2, Mode::Bend1, Mode::Bend2];
+
+    /// Its place in [`Mode::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The case file's name: `twist1`, `twist2`, `bend1`, `bend2`.
+    pub fn name(self) -> &'static str {
+        ["twist1", "twist2", "bend1", "bend2"][self.index()]
+    }
+
+    /// A twisting mode (coordinate an angle: deg in a case, rad in the core), else a
+    /// bending mode (a length: root chords in a case, m in the core).
+    pub fn is_twist(self) -> bool {
+        matches!(self, Mode::Twist1 | Mode::Twist2)
+    }
+
+    /// The case file's unit of its coordinate: `deg` or `chords`.
+    pub fn case_unit(self) -> &'static str {
+        if self.is_twist() { "deg" } else { "chords" }
+    }
+}
+
 /// One morphing mode: its spanwise shape and its time schedule.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Mode<T> {
+pub struct MorphMode<T> {
     /// Spanwise shape.
     pub shape: ModeShape,
     /// Generalised coordinate against time (rad for twists, m for bends).
@@ -136,47 +176,50 @@ pub struct Mode<T> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Morphing<T> {
     /// First twisting mode θ1 (linear in s by default).
-    pub twist1: Mode<T>,
+    pub twist1: MorphMode<T>,
     /// Second twisting mode θ2 (P2(s) by default).
-    pub twist2: Mode<T>,
+    pub twist2: MorphMode<T>,
     /// First bending mode δ1 (s² by default: the tip moves by δ1; the printed B1 reads s²/4).
-    pub bend1: Mode<T>,
+    pub bend1: MorphMode<T>,
     /// Second bending mode δ2 (P2(s) by default).
-    pub bend2: Mode<T>,
+    pub bend2: MorphMode<T>,
 }
 
 impl<T> Morphing<T> {
     /// The same morphing with every schedule coefficient mapped by `f(mode, coefficient)`
-    /// (modes numbered 0..4 in the order twist1, twist2, bend1, bend2; coefficients in
-    /// schedule order: amplitude then phase, or the knots).
-    pub fn map<U>(&self, f: impl Fn(usize, usize, &T) -> U) -> Morphing<U> {
-        let m = |k: usize, mode: &Mode<T>| {
+    /// (coefficients in schedule order: amplitude then phase, or the knots).
+    pub fn map<U>(&self, f: impl Fn(Mode, usize, &T) -> U) -> Morphing<U> {
+        let m = |k: Mode, mode: &MorphMode<T>| {
             let counter = std::cell::Cell::new(0);
             let schedule = mode.schedule.map(|x| {
                 let i = counter.get();
                 counter.set(i + 1);
                 f(k, i, x)
             });
-            Mode { shape: mode.shape.clone(), schedule }
+            MorphMode { shape: mode.shape.clone(), schedule }
         };
         Morphing {
-            twist1: m(0, &self.twist1),
-            twist2: m(1, &self.twist2),
-            bend1: m(2, &self.bend1),
-            bend2: m(3, &self.bend2),
+            twist1: m(Mode::Twist1, &self.twist1),
+            twist2: m(Mode::Twist2, &self.twist2),
+            bend1: m(Mode::Bend1, &self.bend1),
+            bend2: m(Mode::Bend2, &self.bend2),
         }
     }
 }
 
 impl<T: Real> Morphing<T> {
-    /// The modes in the order twist1, twist2, bend1, bend2.
-    pub fn modes(&self) -> [&Mode<T>; 4] {
+    /// The modes in the order twist1, twist2, bend1, bend2 ([`Mode::ALL`]).
+    pub fn modes(&self) -> [&MorphMode<T>; 4] {
         [&self.twist1, &self.twist2, &self.bend1, &self.bend2]
+    }
+    /// Mode `m`.
+    pub fn mode(&self, m: Mode) -> &MorphMode<T> {
+        self.modes()[m.index()]
     }
     /// The same modes with no schedule: the unmorphed wing (the optimizer's
     /// baseline).
     pub fn unmorphed(&self) -> Self {
-        let still = |m: &Mode<T>| Mode { shape: m.shape.clone(), schedule: Schedule::None };
+        let still = |m: &MorphMode<T>| MorphMode { shape: m.shape.clone(), schedule: Schedule::None };
         Self {
             twist1: still(&self.twist1),
             twist2: still(&self.twist2),
@@ -263,7 +306,7 @@ pub struct Params<T> {
 
 impl<T> Params<T> {
     /// The same parameters with the morphing over another scalar (see [`Morphing::map`]).
-    pub fn map_morphing<U>(&self, f: impl Fn(usize, usize, &T) -> U) -> Params<U> {
+    pub fn map_morphing<U>(&self, f: impl Fn(Mode, usize, &T) -> U) -> Params<U> {
         Params {
             wing: self.wing.clone(),
             mesh: self.mesh.clone(),

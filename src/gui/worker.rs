@@ -10,11 +10,12 @@
 //! ends that run with an [`Event::Failed`]; the thread and the UI's design live on.
 //! Dropping the [`Worker`] sends [`Command::Shutdown`] and joins the thread.
 
-use crate::case::Case;
+use crate::case::{Case, CaseError};
 use crate::core::loads::Means;
-use crate::core::optimize::{CONSTRAINT_TOLERANCE, Problem, optimize_until};
+use crate::core::optimize::{CONSTRAINT_TOLERANCE, OptimizeError, Problem, Status, optimize_until};
 use crate::core::sensitivity::{Gradients, Method, gradients};
 use crate::core::solver::Simulation;
+use crate::core::solver::SolveError;
 use crate::view::scene::Frame;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
@@ -80,14 +81,20 @@ pub enum Event {
         baseline: f64,
         /// Whether it satisfies every constraint.
         feasible: bool,
-        /// SLSQP's verdict.
-        status: String,
+        /// How SLSQP's run ended.
+        status: Status,
     },
-    /// Something the user should read that did not stop a run; it ends the job it
-    /// came from (a gradient or an optimization that could not go on).
-    Warning(String),
-    /// Something the user should read about a job that goes on (an optimization's
-    /// start clamped into its bounds, its points that could not be simulated).
+    /// A gradient or an optimization ended without its result; the run of the design
+    /// goes on.
+    JobEnded {
+        /// Which job.
+        job: Job,
+        /// Why.
+        error: WorkerError,
+    },
+    /// Something the user should read about a job that goes on or has its result (an
+    /// optimization's [`Warning`](crate::core::optimize::Warning)s: its start clamped
+    /// into its bounds, its points that could not be simulated, its end).
     Notice(String),
     /// A run of design `generation` completed every step.
     Finished {
@@ -103,8 +110,55 @@ pub enum Event {
         /// The design's number.
         generation: u64,
         /// Why.
-        message: String,
+        error: WorkerError,
     },
+}
+
+/// A job the worker runs beside the design's simulation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Job {
+    /// [`Command::Gradient`].
+    Gradient,
+    /// [`Command::Optimize`].
+    Optimize,
+}
+
+impl std::fmt::Display for Job {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Job::Gradient => "gradient",
+            Job::Optimize => "optimize",
+        })
+    }
+}
+
+/// Why a run or a job failed in the worker.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WorkerError {
+    /// The design does not resolve (its case is invalid).
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// A step of the run failed.
+    #[error("simulation failed: {0}")]
+    Simulation(SolveError),
+    /// The gradient's runs failed.
+    #[error(transparent)]
+    Gradient(SolveError),
+    /// The design has no design variable.
+    #[error("no morphing mode is scheduled: give one a sinusoid or a spline first")]
+    NoDesignVariable,
+    /// The optimization could not start.
+    #[error(transparent)]
+    Optimize(#[from] OptimizeError),
+    /// No design of the optimization could be simulated.
+    #[error("no design could be simulated ({0})")]
+    NothingSimulated(Status),
+    /// The optimum could not be made into a case.
+    #[error("{0}")]
+    Optimum(String),
+    /// The solver panicked (a bug); the thread lives on.
+    #[error("the solver stopped unexpectedly: {0}")]
+    Panicked(String),
 }
 
 /// Where a run stands.
@@ -157,7 +211,7 @@ pub struct Snapshot {
     /// Cycle means, once done.
     pub means: Option<Means<f64>>,
     /// The failure, if the run failed.
-    pub error: Option<String>,
+    pub error: Option<WorkerError>,
     /// Seconds of the last computed step.
     pub last_step_seconds: f64,
     /// Length of the wake at the end of the run (m): U times the run's duration.
@@ -278,7 +332,7 @@ struct Solver {
     step_once: bool,
     frames: Vec<Arc<Frame>>,
     history: Vec<LoadRow>,
-    failed: Option<String>,
+    failed: Option<WorkerError>,
     started: Instant,
     last_step_seconds: f64,
 }
@@ -361,8 +415,9 @@ impl Solver {
                     _ => {}
                 }));
                 if let Err(panic) = done {
-                    let what = panic_message(panic.as_ref());
-                    let _ = self.events.send(Event::Warning(format!("the solver stopped unexpectedly: {what}")));
+                    let job = if w == Command::Gradient { Job::Gradient } else { Job::Optimize };
+                    let error = WorkerError::Panicked(panic_message(panic.as_ref()));
+                    let _ = self.events.send(Event::JobEnded { job, error });
                     (self.wake)();
                 }
             }
@@ -392,7 +447,7 @@ impl Solver {
                 self.record(&sim);
                 self.sim = Some(sim);
             }
-            Err(e) => self.fail(e.to_string()),
+            Err(e) => self.fail(e.into()),
         }
         self.publish();
     }
@@ -400,11 +455,11 @@ impl Solver {
     fn gradient(&mut self) {
         let Some(case) = &self.case else { return };
         let t0 = Instant::now();
-        match case.resolve().map_err(|e| e.to_string()).and_then(|p| {
+        match case.resolve().map_err(WorkerError::from).and_then(|p| {
             if crate::core::sensitivity::design_variables(&p).is_empty() {
-                return Err("no morphing mode is scheduled: give one a sinusoid or a spline first".into());
+                return Err(WorkerError::NoDesignVariable);
             }
-            gradients(&p, Method::Direct).map_err(|e| e.to_string())
+            gradients(&p, Method::Direct).map_err(WorkerError::Gradient)
         }) {
             Ok(g) => {
                 let _ = self.events.send(Event::Gradient {
@@ -413,8 +468,8 @@ impl Solver {
                     seconds: t0.elapsed().as_secs_f64(),
                 });
             }
-            Err(e) => {
-                let _ = self.events.send(Event::Warning(format!("gradient: {e}")));
+            Err(error) => {
+                let _ = self.events.send(Event::JobEnded { job: Job::Gradient, error });
             }
         }
         (self.wake)();
@@ -425,20 +480,19 @@ impl Solver {
         let problem = match case
             .resolve()
             .and_then(|p| Ok((p, case.optimize_settings()?)))
-            .map_err(|e| e.to_string())
-            .and_then(|(p, settings)| Problem::with_settings(p, settings).map_err(|e| e.to_string()))
+            .map_err(WorkerError::from)
+            .and_then(|(p, settings)| Problem::with_settings(p, settings).map_err(WorkerError::from))
         {
             Ok(p) => p,
-            Err(e) => {
-                let _ = self.events.send(Event::Warning(format!("optimize: {e}")));
+            Err(error) => {
+                let _ = self.events.send(Event::JobEnded { job: Job::Optimize, error });
                 (self.wake)();
                 return;
             }
         };
         let start: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
-        for w in problem.out_of_bounds(&start) {
-            let _ =
-                self.events.send(Event::Notice(format!("optimize: the start's {w}: started from within the bounds")));
+        for w in problem.start_warnings(&start) {
+            let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
         }
         let events = self.events.clone();
         let wake = Arc::clone(&self.wake);
@@ -460,16 +514,13 @@ impl Solver {
             },
             &|| stop.load(Ordering::Relaxed),
         );
-        if let Some((_, why)) = outcome.failures.first() {
-            let _ = self.events.send(Event::Notice(format!(
-                "optimize: {} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); the first: {why}",
-                outcome.failures.len()
-            )));
+        // The same warnings as the command line's (a design is always the result here).
+        for w in outcome.warnings(evaluations) {
+            let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
         }
         let Some(best) = outcome.chosen().map(|i| &outcome.history[i]) else {
-            let _ = self
-                .events
-                .send(Event::Warning(format!("optimize: no design could be simulated ({})", outcome.status)));
+            let error = WorkerError::NothingSimulated(outcome.status.clone());
+            let _ = self.events.send(Event::JobEnded { job: Job::Optimize, error });
             (self.wake)();
             return;
         };
@@ -485,7 +536,8 @@ impl Solver {
                 self.restart(Some(optimum));
             }
             Err(e) => {
-                let _ = self.events.send(Event::Warning(format!("optimize: {e:#}")));
+                let error = WorkerError::Optimum(format!("{e:#}"));
+                let _ = self.events.send(Event::JobEnded { job: Job::Optimize, error });
                 (self.wake)();
             }
         }
@@ -508,11 +560,8 @@ impl Solver {
                     let _ = self.events.send(Event::Finished { generation: self.generation, means, seconds });
                 }
             }
-            Ok(Err(e)) => self.fail(format!("simulation failed: {e}")),
-            Err(panic) => {
-                let what = panic_message(panic.as_ref());
-                self.fail(format!("the solver stopped unexpectedly: {what}"));
-            }
+            Ok(Err(e)) => self.fail(WorkerError::Simulation(e)),
+            Err(panic) => self.fail(WorkerError::Panicked(panic_message(panic.as_ref()))),
         }
         self.publish();
     }
@@ -531,10 +580,10 @@ impl Solver {
         }
     }
 
-    fn fail(&mut self, message: String) {
-        self.failed = Some(message.clone());
+    fn fail(&mut self, error: WorkerError) {
+        self.failed = Some(error.clone());
         self.sim = None;
-        let _ = self.events.send(Event::Failed { generation: self.generation, message });
+        let _ = self.events.send(Event::Failed { generation: self.generation, error });
     }
 
     fn state(&self) -> RunState {

@@ -5,7 +5,8 @@
 //! accepted steps from the order of the requests ([`Steps`]).
 
 use super::problem::magnitude;
-use super::{CONSTRAINT_TOLERANCE, Evaluation, Evaluator, Outcome, Problem};
+use super::{CONSTRAINT_TOLERANCE, Evaluation, Evaluator, Outcome, Problem, Status};
+use crate::core::sensitivity::Function;
 use std::cell::RefCell;
 
 /// [`super::optimize_until`] with the evaluations made by `evaluate` instead of
@@ -25,7 +26,7 @@ pub fn optimize_with(
     let bounds: Vec<(f64, f64)> = (0..n).map(|k| (problem.lower[k] / scale[k], problem.upper[k] / scale[k])).collect();
     let y0: Vec<f64> = (0..n.min(x0.len())).map(|k| x0[k] / scale[k]).collect();
     if let Err(why) = check_setup(&bounds, &y0) {
-        return Outcome::unstarted(format!("stopped: InvalidArgs ({why})"));
+        return Outcome::unstarted(Status::EndedEarly(format!("InvalidArgs ({why})")));
     }
     // −η/|η_baseline|: of order one, as the scaled variables and constraints are
     // (with −η alone, k = 0.1's η ≈ 0.2 made the identity start of SLSQP's Hessian
@@ -66,15 +67,21 @@ pub fn optimize_with(
     let result = slsqp::minimize(objective, &y0, &bounds, &cons, (), limit, Some(tolerances));
     let st = driver.state.into_inner();
     // NLopt checks ftol and xtol only on completing a line search.
-    let (converged, status) = match (&st.test.ended, &result) {
-        _ if stop() => (false, "stopped by the user".to_string()),
-        (Some(why), _) => (true, why.to_string()),
+    let status = match (&st.test.ended, &result) {
+        _ if stop() => Status::Stopped,
+        (Some(why), _) => Status::Converged(why.to_string()),
         (None, Ok((s, _, _))) => {
-            use slsqp::SuccessStatus::{FtolReached, Success, XtolReached};
-            (matches!(s, Success | FtolReached | XtolReached), format!("{s:?}"))
+            use slsqp::SuccessStatus::{FtolReached, MaxEvalReached, Success, XtolReached};
+            match s {
+                Success | FtolReached | XtolReached => Status::Converged(format!("{s:?}")),
+                MaxEvalReached => Status::EvaluationLimit,
+                // Not asked for (no stopval, no time limit).
+                _ => Status::EndedEarly(format!("{s:?}")),
+            }
         }
-        (None, Err((f, _, _))) => (false, format!("stopped: {f:?}")),
+        (None, Err((f, _, _))) => Status::EndedEarly(format!("{f:?}")),
     };
+    let converged = matches!(status, Status::Converged(_));
     Outcome {
         iterations: st.steps.finish(converged),
         simulations: st.simulations,
@@ -108,7 +115,7 @@ impl Driver<'_, '_> {
         let e = &st.history[i];
         if let Some(g) = grad {
             for (k, g) in g.iter_mut().enumerate() {
-                *g = -e.g.efficiency.1[k] * self.scale[k] * self.per;
+                *g = -e.g.efficiency.gradient[k] * self.scale[k] * self.per;
             }
         }
         -e.efficiency() * self.per
@@ -127,13 +134,13 @@ impl Driver<'_, '_> {
             st.constraints = Some((i, with_gradient, self.problem.constraints(&e.x, &e.g)));
         }
         let Some((_, _, c)) = &st.constraints else { return f64::NAN };
-        let (value, d) = &c[row];
+        let f = &c[row];
         if let Some(g) = grad {
             for (k, g) in g.iter_mut().enumerate() {
-                *g = d[k] * self.scale[k];
+                *g = f.gradient[k] * self.scale[k];
             }
         }
-        *value
+        f.value
     }
 
     /// Evaluate at the unscaled point, reusing an evaluation of the same point (and
@@ -193,7 +200,7 @@ fn check_setup(bounds: &[(f64, f64)], y0: &[f64]) -> Result<(), String> {
 
 impl Outcome {
     /// An optimization that evaluated nothing, ended for `status`.
-    fn unstarted(status: String) -> Self {
+    fn unstarted(status: Status) -> Self {
         Self {
             history: Vec::new(),
             iterations: 0,
@@ -272,7 +279,7 @@ struct State<'a> {
 }
 
 /// Constraint values and their gradients, as [`Problem::constraints`] gives them.
-type Constraints = Vec<(f64, Vec<f64>)>;
+type Constraints = Vec<Function>;
 
 /// SLSQP's accepted steps, counted from the order of the evaluations its driver asks
 /// for (NLopt's `slsqp.c`, 2.9 and the 2.10.1 that the `slsqp` crate translates; the

@@ -26,7 +26,7 @@ use super::sensitivity::Gradients;
 use super::solver::SolveError;
 
 /// Why an optimization could not start.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum OptimizeError {
     /// No mode is scheduled.
     #[error("no design variable: schedule at least one morphing mode")]
@@ -71,7 +71,33 @@ pub struct Evaluation {
 impl Evaluation {
     /// Efficiency.
     pub fn efficiency(&self) -> f64 {
-        self.g.efficiency.0
+        self.g.efficiency.value
+    }
+}
+
+/// How SLSQP's run ended; shown in NLopt's words (`FtolReached`, `MaxEvalReached`,
+/// `stopped: RoundoffLimited`, …), as `summary.json` and the window write it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Converged: NLopt's tolerance test (`FtolReached`, `XtolReached`) or SLSQP's
+    /// own (`Success`).
+    Converged(String),
+    /// The evaluation limit came first (`MaxEvalReached`).
+    EvaluationLimit,
+    /// SLSQP ended early for this reason (`RoundoffLimited`, `InvalidArgs (…)`, …).
+    EndedEarly(String),
+    /// The caller's stop came first.
+    Stopped,
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged(why) => f.write_str(why),
+            Status::EvaluationLimit => f.write_str("MaxEvalReached"),
+            Status::EndedEarly(why) => write!(f, "stopped: {why}"),
+            Status::Stopped => f.write_str("stopped by the user"),
+        }
     }
 }
 
@@ -91,9 +117,8 @@ pub struct Outcome {
     pub gradients: usize,
     /// Index into `history` of the best feasible point (highest η with violation ≤ tol).
     pub best: Option<usize>,
-    /// SLSQP's verdict, in NLopt's words (`FtolReached`, `MaxEvalReached`,
-    /// `stopped: RoundoffLimited`, …).
-    pub status: String,
+    /// How SLSQP's run ended.
+    pub status: Status,
     /// Evaluations that could not be simulated (NaN to SLSQP, which steps back from
     /// such points), in order: the optimizer's point (case units) and why. Not in
     /// `history`, unless the point's plain simulation ran and its gradient run failed.
@@ -103,7 +128,7 @@ pub struct Outcome {
 impl Outcome {
     /// Whether it stopped at the evaluation limit.
     pub fn at_evaluation_limit(&self) -> bool {
-        self.status == "MaxEvalReached"
+        self.status == Status::EvaluationLimit
     }
 
     /// The design to report: the best feasible point, else the least-violating one
@@ -112,6 +137,76 @@ impl Outcome {
         self.best.or_else(|| {
             (0..self.history.len()).min_by(|&a, &b| self.history[a].violation.total_cmp(&self.history[b].violation))
         })
+    }
+}
+
+/// What the user should know about an optimization, one item each: the command line
+/// prints them as warnings (adding what it wrote) and keeps them in `summary.json`,
+/// the window shows them as notices.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Warning {
+    /// A start variable outside its bounds ([`Problem::out_of_bounds`]'s line): the
+    /// run started from the bound.
+    StartOutsideBounds(String),
+    /// Design points that could not be simulated (NaN to SLSQP).
+    Unsimulatable {
+        /// How many.
+        count: usize,
+        /// The first one's reason.
+        first: String,
+    },
+    /// SLSQP ended early, for this reason.
+    EndedEarly(String),
+    /// The evaluation limit came before SLSQP's tolerances were met.
+    EvaluationLimit(u32),
+    /// No design satisfies every constraint; the least-violating is the result.
+    Infeasible,
+}
+
+impl std::fmt::Display for Warning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Warning::StartOutsideBounds(what) => write!(f, "the start's {what}: started from within the bounds"),
+            Warning::Unsimulatable { count, first } => write!(
+                f,
+                "{count} evaluations could not be simulated (NaN to SLSQP, which steps back from such points); \
+                 the first: {first}"
+            ),
+            Warning::EndedEarly(why) => write!(f, "SLSQP ended early ({why})"),
+            Warning::EvaluationLimit(limit) => {
+                write!(f, "stopped at the evaluation limit ({limit}) before SLSQP's tolerances were met")
+            }
+            Warning::Infeasible => f.write_str("no feasible design found"),
+        }
+    }
+}
+
+impl Problem {
+    /// The warnings about start `x` (before clamping): each variable outside its bounds.
+    pub fn start_warnings(&self, x: &[f64]) -> Vec<Warning> {
+        self.out_of_bounds(x).into_iter().map(Warning::StartOutsideBounds).collect()
+    }
+}
+
+impl Outcome {
+    /// The warnings about how the run ended (run with at most `max_evals`
+    /// evaluations): points that could not be simulated, an early end, the evaluation
+    /// limit, no feasible design.
+    pub fn warnings(&self, max_evals: u32) -> Vec<Warning> {
+        let mut out = Vec::new();
+        if let Some((_, why)) = self.failures.first() {
+            out.push(Warning::Unsimulatable { count: self.failures.len(), first: why.clone() });
+        }
+        if let Status::EndedEarly(why) = &self.status {
+            out.push(Warning::EndedEarly(why.clone()));
+        }
+        if self.at_evaluation_limit() {
+            out.push(Warning::EvaluationLimit(max_evals));
+        }
+        if self.best.is_none() {
+            out.push(Warning::Infeasible);
+        }
+        out
     }
 }
 

@@ -5,7 +5,9 @@
 use super::{Evaluation, OptimizeError};
 use crate::core::loads::Means;
 use crate::core::params::Params;
-use crate::core::sensitivity::{DesignVariable, Gradients, Method, design_variables, gradients, values};
+use crate::core::sensitivity::{
+    Coefficient, DesignVariable, Function, Gradients, Method, design_variables, gradients, values,
+};
 use crate::core::solver::{Simulation, SolveError};
 
 /// The problem: variables, bounds, baseline.
@@ -128,25 +130,23 @@ impl Problem {
             if !is_free(v) {
                 continue;
             }
-            let b = settings.bounds[v.mode];
-            let is_phase = v.name.ends_with("phase_deg");
-            let is_amplitude = v.name.contains(".amplitude_");
+            let b = settings.bounds[v.mode.index()];
+            let is_phase = v.coefficient == Coefficient::Phase;
+            let is_amplitude = v.coefficient == Coefficient::Amplitude;
             if settings.sin_cos && (is_phase || is_amplitude) {
                 // The pair is handled at its amplitude (which comes first).
                 let phase = j + 1;
                 if is_phase {
                     // Free with its amplitude (handled there), or half a pair.
                     if !is_free(&design[j - 1]) {
-                        return Err(OptimizeError::HalfPair {
-                            mode: v.name.split('.').next().unwrap_or("").to_string(),
-                        });
+                        return Err(OptimizeError::HalfPair { mode: v.mode.name().to_string() });
                     }
                     continue;
                 }
                 if !is_free(&design[phase]) {
-                    return Err(OptimizeError::HalfPair { mode: v.name.split('.').next().unwrap_or("").to_string() });
+                    return Err(OptimizeError::HalfPair { mode: v.mode.name().to_string() });
                 }
-                let (base, unit) = v.name.split_once(".amplitude_").unwrap_or((&v.name, "deg"));
+                let (base, unit) = (v.mode.name(), v.mode.case_unit());
                 let (amp, ph) = (v.value, design[phase].value.to_radians());
                 for (sin, part, value) in [(true, "sin", amp * ph.cos()), (false, "cos", amp * ph.sin())] {
                     variables.push(DesignVariable { name: format!("{base}.{part}_{unit}"), value, ..v.clone() });
@@ -177,7 +177,7 @@ impl Problem {
 
     /// The bound on design variable `j` (a sinusoid's amplitude, a knot): its mode's.
     fn bound_of(&self, j: usize) -> f64 {
-        self.settings.bounds[self.design[j].mode]
+        self.settings.bounds[self.design[j].mode.index()]
     }
 
     /// The start point (the case's own values), clamped into the bounds (see
@@ -270,7 +270,9 @@ impl Problem {
         let d = self.design_at(x);
         let vars = &self.design;
         self.params.map_morphing(|mode, index, &old| {
-            vars.iter().position(|v| v.mode == mode && v.index == index).map_or(old, |k| d[k] * vars[k].scale)
+            vars.iter()
+                .position(|v| v.mode == mode && v.coefficient.index() == index)
+                .map_or(old, |k| d[k] * vars[k].scale)
         })
     }
 
@@ -283,7 +285,7 @@ impl Problem {
     /// Simulate at `x` without gradients (one plain simulation).
     pub fn evaluate_value(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
         let g = Gradients { variables: self.variables.clone(), ..values(&self.params_at(x))? };
-        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.value));
         Ok(Evaluation { x: x.to_vec(), g, violation, gradient: false })
     }
 
@@ -307,15 +309,16 @@ impl Problem {
                 })
                 .collect()
         };
+        let chained = |f: &Function| Function { value: f.value, gradient: chain(&f.gradient) };
         let g = Gradients {
             variables: self.variables.clone(),
-            cl: (g.cl.0, chain(&g.cl.1)),
-            ct: (g.ct.0, chain(&g.ct.1)),
-            cp: (g.cp.0, chain(&g.cp.1)),
-            efficiency: (g.efficiency.0, chain(&g.efficiency.1)),
-            ks: g.ks.iter().map(|(i, v, d)| (*i, *v, chain(d))).collect(),
+            cl: chained(&g.cl),
+            ct: chained(&g.ct),
+            cp: chained(&g.cp),
+            efficiency: chained(&g.efficiency),
+            ks: g.ks.iter().map(|(i, f)| (*i, chained(f))).collect(),
         };
-        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.0));
+        let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.value));
         Ok(Evaluation { x: x.to_vec(), g, violation, gradient: true })
     }
 
@@ -334,11 +337,11 @@ impl Problem {
     /// pair `(a² + b²)/bound² − 1` (the amplitude bound). Dimensionless and of order
     /// one, as the objective: SLSQP starts its Hessian at the identity and applies one
     /// tolerance to every constraint.
-    pub(super) fn constraints(&self, x: &[f64], g: &Gradients) -> Vec<(f64, Vec<f64>)> {
+    pub(super) fn constraints(&self, x: &[f64], g: &Gradients) -> Vec<Function> {
         // (limit − value)/|limit|: the gradient −d/|limit|.
-        let below = |min: f64, base: f64, (value, d): &(f64, Vec<f64>)| {
+        let below = |min: f64, base: f64, f: &Function| {
             let r = magnitude(min, base);
-            ((min - value) / r, d.iter().map(|x| -x / r).collect::<Vec<f64>>())
+            Function { value: (min - f.value) / r, gradient: f.gradient.iter().map(|x| -x / r).collect() }
         };
         let mut c = Vec::new();
         if let Some(min) = self.settings.lift.value(self.baseline.cl) {
@@ -348,16 +351,16 @@ impl Problem {
             c.push(below(min, self.baseline.ct, &g.ct));
         }
         let steps = self.deflection_steps();
-        c.extend(g.ks.iter().filter(|(i, _, _)| steps.contains(i)).map(|(_, v, d)| (*v, d.clone())));
+        c.extend(g.ks.iter().filter(|(i, _)| steps.contains(i)).map(|(_, f)| f.clone()));
         for (k, slot) in self.slots.iter().enumerate() {
             if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
                 let b2 = self.bound_of(amplitude).powi(2);
-                let mut d = vec![0.0; if g.cl.1.is_empty() { 0 } else { x.len() }];
+                let mut d = vec![0.0; if g.cl.gradient.is_empty() { 0 } else { x.len() }];
                 if !d.is_empty() {
                     d[k] = 2.0 * x[k] / b2;
                     d[k + 1] = 2.0 * x[k + 1] / b2;
                 }
-                c.push(((x[k] * x[k] + x[k + 1] * x[k + 1]) / b2 - 1.0, d));
+                c.push(Function { value: (x[k] * x[k] + x[k + 1] * x[k + 1]) / b2 - 1.0, gradient: d });
             }
         }
         c

@@ -21,52 +21,74 @@
 pub mod tangent;
 
 use super::loads::Means;
-use super::params::Params;
+use super::params::{Mode, Params};
 use super::schedule::Schedule;
 use super::solver::{Simulation, SolveError};
 use num_dual::Dual64;
 use rayon::prelude::*;
+
+/// Which coefficient of a mode's schedule a design variable is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Coefficient {
+    /// A sinusoid's amplitude (or, as the optimizer's variable, one of its sine and
+    /// cosine parts).
+    Amplitude,
+    /// A sinusoid's phase.
+    Phase,
+    /// A spline's knot.
+    Knot(usize),
+}
+
+impl Coefficient {
+    /// Its place in the schedule's coefficients (amplitude 0, phase 1; or the knot).
+    pub fn index(self) -> usize {
+        match self {
+            Coefficient::Amplitude => 0,
+            Coefficient::Phase => 1,
+            Coefficient::Knot(k) => k,
+        }
+    }
+}
 
 /// One design variable: a coefficient of one mode's schedule.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DesignVariable {
     /// Name in the case's units, `twist1.amplitude_deg`, `bend1.knots_chords[3]`.
     pub name: String,
-    /// Mode index (twist1, twist2, bend1, bend2).
-    pub mode: usize,
-    /// Coefficient index within the schedule (amplitude 0, phase 1; or the knot).
-    pub index: usize,
+    /// Its mode.
+    pub mode: Mode,
+    /// Which coefficient of the mode's schedule.
+    pub coefficient: Coefficient,
     /// Internal units (rad or m) per case unit (deg or chord).
     pub scale: f64,
     /// Current value in case units.
     pub value: f64,
 }
 
-const MODES: [&str; 4] = ["twist1", "twist2", "bend1", "bend2"];
-
 /// The design variables of every scheduled mode of `p`, in mode order.
 pub fn design_variables(p: &Params<f64>) -> Vec<DesignVariable> {
     let chord = p.wing.root_chord_m;
     let deg = 1f64.to_radians();
     let mut out = Vec::new();
-    for (mode, m) in p.morphing.modes().iter().enumerate() {
-        let (unit, scale) = if mode < 2 { ("deg", deg) } else { ("chords", chord) };
-        let dv = |name: String, index: usize, value: f64, scale: f64| DesignVariable {
+    for mode in Mode::ALL {
+        let (name, unit) = (mode.name(), mode.case_unit());
+        let scale = if mode.is_twist() { deg } else { chord };
+        let dv = |name: String, coefficient: Coefficient, value: f64, scale: f64| DesignVariable {
             name,
             mode,
-            index,
+            coefficient,
             scale,
             value: value / scale,
         };
-        match &m.schedule {
+        match &p.morphing.mode(mode).schedule {
             Schedule::None => {}
             Schedule::Sinusoid { amplitude, phase_rad } => {
-                out.push(dv(format!("{}.amplitude_{unit}", MODES[mode]), 0, *amplitude, scale));
-                out.push(dv(format!("{}.phase_deg", MODES[mode]), 1, *phase_rad, deg));
+                out.push(dv(format!("{name}.amplitude_{unit}"), Coefficient::Amplitude, *amplitude, scale));
+                out.push(dv(format!("{name}.phase_deg"), Coefficient::Phase, *phase_rad, deg));
             }
             Schedule::Spline { knots } => {
                 for (k, q) in knots.iter().enumerate() {
-                    out.push(dv(format!("{}.knots_{unit}[{k}]", MODES[mode]), k, *q, scale));
+                    out.push(dv(format!("{name}.knots_{unit}[{k}]"), Coefficient::Knot(k), *q, scale));
                 }
             }
         }
@@ -91,21 +113,31 @@ pub enum Method {
     },
 }
 
+/// A function of the design variables at one design: its value and its gradient.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Function {
+    /// The value.
+    pub value: f64,
+    /// The derivative along each variable (per case unit), in the variables' order;
+    /// empty where only the value was computed.
+    pub gradient: Vec<f64>,
+}
+
 /// The functions and their gradients (per case unit of each variable).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gradients {
     /// The variables, in gradient order.
     pub variables: Vec<DesignVariable>,
-    /// Mean C_L and its gradient.
-    pub cl: (f64, Vec<f64>),
+    /// Mean C_L.
+    pub cl: Function,
     /// Mean C_T.
-    pub ct: (f64, Vec<f64>),
+    pub ct: Function,
     /// Mean C_P.
-    pub cp: (f64, Vec<f64>),
+    pub cp: Function,
     /// Efficiency.
-    pub efficiency: (f64, Vec<f64>),
-    /// KS (in chords) at each step of the averaging window: (step, value, gradient).
-    pub ks: Vec<(usize, f64, Vec<f64>)>,
+    pub efficiency: Function,
+    /// KS (in chords) at each step of the averaging window: (step, KS there).
+    pub ks: Vec<(usize, Function)>,
 }
 
 /// What one run gives: the four means and the KS values of the averaging window.
@@ -140,7 +172,7 @@ fn direct_columns<const N: usize>(
 ) -> Result<(Outputs, Vec<Outputs>), SolveError> {
     debug_assert!(vars.len() <= N);
     let seeded = p.map_morphing(|mode, i, &x| {
-        let k = vars.iter().position(|v| v.mode == mode && v.index == i);
+        let k = vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i);
         tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
     });
     let chord = p.wing.root_chord_m;
@@ -198,29 +230,32 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
         return direct_gradients(p, MAX_DIRECTIONS);
     }
     let vars = design_variables(p);
-    let runs: Vec<(Outputs, Outputs)> = vars
-        .par_iter()
-        .map(|v| match method {
-            Method::Direct => unreachable!("handled above"),
-            Method::Dual => {
-                let seeded = p
-                    .map_morphing(|mode, i, &x| Dual64::new(x, if mode == v.mode && i == v.index { 1.0 } else { 0.0 }));
-                outputs(seeded, |x| x.eps * v.scale)
-            }
-            Method::FiniteDifference { step: h } => {
-                let shifted = |s: f64| {
-                    p.map_morphing(|mode, i, &x| if mode == v.mode && i == v.index { x + s * h * v.scale } else { x })
-                };
-                let (plus, minus) = (outputs(shifted(1.0), |x| x)?.0, outputs(shifted(-1.0), |x| x)?.0);
-                let d = |a: f64, b: f64| (a - b) / (2.0 * h);
-                let column = Outputs {
-                    means: std::array::from_fn(|k| d(plus.means[k], minus.means[k])),
-                    ks: plus.ks.iter().zip(&minus.ks).map(|(a, b)| (a.0, d(a.1, b.1))).collect(),
-                };
-                Ok((Outputs { means: [0.0; 4], ks: Vec::new() }, column))
-            }
-        })
-        .collect::<Result<_, SolveError>>()?;
+    let runs: Vec<(Outputs, Outputs)> =
+        vars.par_iter()
+            .map(|v| match method {
+                Method::Direct => unreachable!("handled above"),
+                Method::Dual => {
+                    let seeded = p.map_morphing(|mode, i, &x| {
+                        Dual64::new(x, if mode == v.mode && i == v.coefficient.index() { 1.0 } else { 0.0 })
+                    });
+                    outputs(seeded, |x| x.eps * v.scale)
+                }
+                Method::FiniteDifference { step: h } => {
+                    let shifted = |s: f64| {
+                        p.map_morphing(|mode, i, &x| {
+                            if mode == v.mode && i == v.coefficient.index() { x + s * h * v.scale } else { x }
+                        })
+                    };
+                    let (plus, minus) = (outputs(shifted(1.0), |x| x)?.0, outputs(shifted(-1.0), |x| x)?.0);
+                    let d = |a: f64, b: f64| (a - b) / (2.0 * h);
+                    let column = Outputs {
+                        means: std::array::from_fn(|k| d(plus.means[k], minus.means[k])),
+                        ks: plus.ks.iter().zip(&minus.ks).map(|(a, b)| (a.0, d(a.1, b.1))).collect(),
+                    };
+                    Ok((Outputs { means: [0.0; 4], ks: Vec::new() }, column))
+                }
+            })
+            .collect::<Result<_, SolveError>>()?;
     // Values: the dual runs carry them; differences need the centre run.
     let base = match (method, runs.first()) {
         (Method::Dual, Some((values, _))) => values.clone(),
@@ -232,12 +267,12 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
 
 /// The gradients from the centre values and one column per variable.
 fn assemble(vars: Vec<DesignVariable>, base: Outputs, columns: Vec<Outputs>) -> Gradients {
-    let grad = |k: usize| (base.means[k], columns.iter().map(|c| c.means[k]).collect());
+    let grad = |k: usize| Function { value: base.means[k], gradient: columns.iter().map(|c| c.means[k]).collect() };
     let ks = base
         .ks
         .iter()
         .enumerate()
-        .map(|(i, &(step, value))| (step, value, columns.iter().map(|c| c.ks[i].1).collect()))
+        .map(|(i, &(step, value))| (step, Function { value, gradient: columns.iter().map(|c| c.ks[i].1).collect() }))
         .collect();
     Gradients { variables: vars, cl: grad(0), ct: grad(1), cp: grad(2), efficiency: grad(3), ks }
 }
@@ -264,7 +299,8 @@ pub fn modal_sensitivity(p: &Params<f64>) -> Result<ModalSensitivity, SolveError
     let steps: Vec<usize> = (0..=p.time.steps).collect();
     let lifted = p.map_morphing(|_, _, &x| Tangent::<W>::constant(x));
     let chord = p.wing.root_chord_m;
-    let jobs: Vec<(usize, usize)> = (0..4).flat_map(|m| (0..steps.len()).step_by(W).map(move |j0| (m, j0))).collect();
+    let jobs: Vec<(Mode, usize)> =
+        Mode::ALL.into_iter().flat_map(|m| (0..steps.len()).step_by(W).map(move |j0| (m, j0))).collect();
     let results: Vec<Vec<([f64; 4], Vec<f64>)>> = jobs
         .par_iter()
         .map(|&(mode, j0)| {
@@ -273,14 +309,14 @@ pub fn modal_sensitivity(p: &Params<f64>) -> Result<ModalSensitivity, SolveError
                 .map(|j| {
                     let mut dq = [zero; 4];
                     if j >= j0 {
-                        dq[mode] = Tangent::seeded(0.0, j - j0);
+                        dq[mode.index()] = Tangent::seeded(0.0, j - j0);
                     }
                     dq
                 })
                 .collect();
             let mut sim = Simulation::with_offsets(lifted.clone(), offsets);
             let m = sim.run()?;
-            let unit = if mode < 2 { 1.0 } else { chord };
+            let unit = if mode.is_twist() { 1.0 } else { chord };
             Ok((0..W.min(steps.len() - j0))
                 .map(|k| {
                     let d = [m.cl.d[k], m.ct.d[k], m.cp.d[k], m.efficiency.d[k]].map(|x| x * unit);
@@ -293,8 +329,8 @@ pub fn modal_sensitivity(p: &Params<f64>) -> Result<ModalSensitivity, SolveError
     let mut dcl_step: Vec<Vec<Vec<f64>>> = vec![Vec::new(); 4];
     for (&(mode, _), columns) in jobs.iter().zip(results) {
         for (dd, per_step) in columns {
-            d[mode].push(dd);
-            dcl_step[mode].push(per_step);
+            d[mode.index()].push(dd);
+            dcl_step[mode.index()].push(per_step);
         }
     }
     Ok(ModalSensitivity { steps, d, dcl_step })
@@ -306,15 +342,15 @@ pub fn modal_sensitivity_dual(p: &Params<f64>) -> Result<ModalSensitivity, Solve
     let steps: Vec<usize> = (0..=p.time.steps).collect();
     let lifted = p.map_morphing(|_, _, &x| Dual64::from_re(x));
     let chord = p.wing.root_chord_m;
-    let jobs: Vec<(usize, usize)> = (0..4).flat_map(|m| steps.iter().map(move |&j| (m, j))).collect();
+    let jobs: Vec<(Mode, usize)> = Mode::ALL.into_iter().flat_map(|m| steps.iter().map(move |&j| (m, j))).collect();
     let results: Vec<([f64; 4], Vec<f64>)> = jobs
         .par_iter()
         .map(|&(mode, j)| {
             let mut dq = [Dual64::from_re(0.0); 4];
-            dq[mode] = Dual64::new(0.0, 1.0);
+            dq[mode.index()] = Dual64::new(0.0, 1.0);
             let mut sim = Simulation::with_offset(lifted.clone(), (j, dq));
             let m = sim.run()?;
-            let unit = if mode < 2 { 1.0 } else { chord };
+            let unit = if mode.is_twist() { 1.0 } else { chord };
             let d = [m.cl.eps, m.ct.eps, m.cp.eps, m.efficiency.eps].map(|x| x * unit);
             let per_step = sim.history().iter().map(|s| s.cl.eps * unit).collect();
             Ok((d, per_step))

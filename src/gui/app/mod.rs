@@ -196,9 +196,10 @@ impl eframe::App for App {
                         means.cl, means.ct, means.cp, means.efficiency
                     );
                 }
-                Event::Failed { message, .. } => self.st.error = Some(message),
-                Event::Warning(message) => {
-                    self.st.error = Some(message);
+                Event::Failed { error, .. } => self.st.error = Some(error.to_string()),
+                // The job is over: the window stops looking busy.
+                Event::JobEnded { job, error } => {
+                    self.st.error = Some(format!("{job}: {error}"));
                     self.st.gradient_pending = false;
                     self.st.optimizing = None;
                 }

@@ -8,8 +8,10 @@
 //! dragging only the drawn curve follows. So a drag is one restart, not hundreds.
 
 use crate::case::Case;
+use crate::case::edit::{mode_bound, schedule_fields};
+use crate::core::params::Mode;
 use crate::core::schedule::periodic_spline_weights;
-use crate::core::sensitivity::Gradients;
+use crate::core::sensitivity::{Coefficient, Gradients};
 use crate::gui::worker::{Command, RunState, Snapshot};
 use eframe::egui;
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
@@ -116,28 +118,8 @@ impl UiState {
     }
 }
 
-/// Names and units of the four modes (their bounds: [`mode_bound`]).
-pub const MODES: [(&str, &str); 4] = [("twist1", "deg"), ("twist2", "deg"), ("bend1", "chords"), ("bend2", "chords")];
-
-/// The bound on mode `m`'s amplitude or knots in `case` (its `[optimize]` section).
-pub fn mode_bound(case: &Case, m: usize) -> f64 {
-    let o = &case.optimize;
-    [o.twist1_bound_deg, o.twist2_bound_deg, o.bend1_bound_chords, o.bend2_bound_chords][m]
-}
-
 /// Knots a new spline starts with (the paper's 7).
 pub const DEFAULT_KNOTS: usize = 7;
-
-/// The schedule fields of mode `m`: (amplitude, phase, knots).
-pub fn mode_fields(case: &mut Case, m: usize) -> (&mut Option<f64>, &mut Option<f64>, &mut Option<Vec<f64>>) {
-    let mo = &mut case.morphing;
-    match m {
-        0 => (&mut mo.twist1.amplitude_deg, &mut mo.twist1.phase_deg, &mut mo.twist1.knots_deg),
-        1 => (&mut mo.twist2.amplitude_deg, &mut mo.twist2.phase_deg, &mut mo.twist2.knots_deg),
-        2 => (&mut mo.bend1.amplitude_chords, &mut mo.bend1.phase_deg, &mut mo.bend1.knots_chords),
-        _ => (&mut mo.bend2.amplitude_chords, &mut mo.bend2.phase_deg, &mut mo.bend2.knots_chords),
-    }
-}
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Kind {
@@ -244,19 +226,20 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
 pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
-    for (m, (name, unit)) in MODES.iter().enumerate() {
+    for m in Mode::ALL {
+        let (name, unit) = (m.name(), m.case_unit());
         // The case's own bound (its `[optimize]` section; Table 1 by default).
         let bound = &mode_bound(&st.case, m);
         // dη per knot of this mode, in knot order, if the last gradient has them.
         let knot_gradient: Option<Vec<f64>> = grad.as_ref().map(|g| {
             g.variables
                 .iter()
-                .zip(&g.efficiency.1)
-                .filter(|(v, _)| v.mode == m && v.name.contains("knots"))
+                .zip(&g.efficiency.gradient)
+                .filter(|(v, _)| v.mode == m && matches!(v.coefficient, Coefficient::Knot(_)))
                 .map(|(_, d)| *d)
                 .collect()
         });
-        let (amp, phase, knots) = mode_fields(&mut st.case, m);
+        let (amp, phase, knots) = schedule_fields(&mut st.case, m);
         let kind = if knots.is_some() {
             Kind::Spline
         } else if amp.is_some() {
@@ -267,7 +250,7 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         let mut chosen = kind;
         ui.horizontal(|ui| {
             let l = ui.label(format!("{name}:"));
-            egui::ComboBox::from_id_salt(("kind", m))
+            egui::ComboBox::from_id_salt(("kind", m.index()))
                 .selected_text(format!("{chosen:?}"))
                 .show_ui(ui, |ui| {
                     ui.selectable_value(&mut chosen, Kind::None, "None");
@@ -312,7 +295,7 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
                             egui::DragValue::new(a)
                                 .range(-bound..=*bound)
                                 .speed(bound / 200.0)
-                                .suffix(*unit)
+                                .suffix(unit)
                                 .clamp_existing_to_range(false),
                         );
                         commit |= ended(&r.labelled_by(l.id));
@@ -497,8 +480,8 @@ pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     if st.gradient_pending {
         ui.label("computing the gradient...");
     } else if let Some((_, g)) = &st.gradient {
-        ui.label(format!("efficiency {:.4}; dη per variable:", g.efficiency.0));
-        for (v, d) in g.variables.iter().zip(&g.efficiency.1).take(8) {
+        ui.label(format!("efficiency {:.4}; dη per variable:", g.efficiency.value));
+        for (v, d) in g.variables.iter().zip(&g.efficiency.gradient).take(8) {
             ui.small(format!("{}: {d:+.3e}", v.name));
         }
         if g.variables.len() > 8 {

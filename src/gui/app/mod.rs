@@ -14,8 +14,8 @@ use export::Export;
 use measure::Measure;
 
 use crate::case::Case;
-use crate::gui::ui::{self, Action, UiState};
-use crate::gui::worker::{Command, Event, RunState, Snapshot, Worker};
+use crate::gui::ui::{self, Action, Reaction, UiState};
+use crate::gui::worker::{Command, RunState, Snapshot, Worker};
 use crate::output;
 use crate::view::render::{Camera, Renderer, Target};
 use crate::view::scene::Scales;
@@ -188,45 +188,9 @@ impl eframe::App for App {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let t0 = Instant::now();
         for e in self.worker.events() {
-            match e {
-                Event::Finished { means, seconds, .. } => {
-                    self.loop_clock = Instant::now();
-                    self.st.status = format!(
-                        "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {:.4}",
-                        means.cl, means.ct, means.cp, means.efficiency
-                    );
-                }
-                Event::Failed { error, .. } => self.st.error = Some(error.to_string()),
-                // The job is over: the window stops looking busy.
-                Event::JobEnded { job, error } => {
-                    self.st.error = Some(format!("{job}: {error}"));
-                    self.st.gradient_pending = false;
-                    self.st.optimizing = None;
-                }
-                // The job goes on: the window stays busy.
-                Event::Notice(message) => self.st.error = Some(message),
-                Event::Gradient { generation, gradients, seconds } => {
-                    self.st.gradient_pending = false;
-                    self.st.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());
-                    // A gradient of a design replaced meanwhile is not drawn on the new one.
-                    if self.snap.as_ref().is_none_or(|s| s.generation == generation) {
-                        self.st.gradient = Some((generation, *gradients));
-                    }
-                }
-                Event::OptimizerStep { evaluation, of, efficiency, violation } => {
-                    self.st.optimizing = Some((evaluation, of, efficiency, violation));
-                }
-                Event::Optimized { case, efficiency, baseline, feasible, status } => {
-                    self.st.optimizing = None;
-                    self.st.committed = (*case).clone();
-                    self.st.case = *case;
-                    self.st.view = None;
-                    self.st.gradient = None;
-                    self.st.optimized = Some(format!(
-                        "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
-                        if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
-                    ));
-                }
+            let current = self.snap.as_ref().map(|s| s.generation);
+            if self.st.on_event(e, current) == Reaction::RunDone {
+                self.loop_clock = Instant::now();
             }
         }
         let snap = self.worker.latest();

@@ -1,0 +1,88 @@
+//! What the worker's events do to the UI state: a function of the state and the
+//! event alone, so it is tested without a window.
+
+use super::UiState;
+use crate::gui::worker::Event;
+
+/// What the window does beyond the state after an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reaction {
+    /// Nothing.
+    None,
+    /// A run completed: the replay of its last cycle starts over.
+    RunDone,
+}
+
+impl UiState {
+    /// Take the worker's event `e`; `shown` is the design the window shows (a
+    /// gradient of a design replaced meanwhile is not drawn on the new one).
+    pub fn on_event(&mut self, e: Event, shown: Option<u64>) -> Reaction {
+        match e {
+            Event::Finished { means, seconds, .. } => {
+                self.status = format!(
+                    "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {:.4}",
+                    means.cl, means.ct, means.cp, means.efficiency
+                );
+                return Reaction::RunDone;
+            }
+            Event::Failed { error, .. } => self.error = Some(error.to_string()),
+            // The job is over: the window stops looking busy.
+            Event::JobEnded { job, error } => {
+                self.error = Some(format!("{job}: {error}"));
+                self.gradient_pending = false;
+                self.optimizing = None;
+            }
+            // The job goes on, or has its result: the window stays as it is.
+            Event::Notice(message) => self.error = Some(message),
+            Event::Gradient { generation, gradients, seconds } => {
+                self.gradient_pending = false;
+                self.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());
+                if shown.is_none_or(|g| g == generation) {
+                    self.gradient = Some((generation, *gradients));
+                }
+            }
+            Event::OptimizerStep { evaluation, of, efficiency, violation } => {
+                self.optimizing = Some((evaluation, of, efficiency, violation));
+            }
+            Event::Optimized { case, efficiency, baseline, feasible, status } => {
+                self.optimizing = None;
+                self.committed = (*case).clone();
+                self.case = *case;
+                self.view = None;
+                self.gradient = None;
+                self.optimized = Some(format!(
+                    "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
+                    if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
+                ));
+            }
+        }
+        Reaction::None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::Case;
+    use crate::gui::worker::{Job, WorkerError};
+
+    fn state() -> UiState {
+        let text = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.75\n";
+        UiState::new(Case::from_toml_str(text, "test", &[]).expect("case"), "test.toml")
+    }
+
+    /// A job that ends without its result clears what made the window look busy; a
+    /// notice (the job goes on) leaves it.
+    #[test]
+    fn a_job_that_ended_stops_looking_busy_and_a_notice_does_not() {
+        let mut st = state();
+        st.gradient_pending = true;
+        st.optimizing = Some((3, 20, 0.3, 0.0));
+        st.on_event(Event::Notice("optimize: the start's ...".into()), Some(1));
+        assert!(st.gradient_pending && st.optimizing.is_some());
+        let error = WorkerError::NoDesignVariable;
+        assert_eq!(st.on_event(Event::JobEnded { job: Job::Gradient, error }, Some(1)), Reaction::None);
+        assert!(!st.gradient_pending && st.optimizing.is_none());
+        assert!(st.error.as_deref().is_some_and(|e| e.starts_with("gradient: no morphing mode")), "{:?}", st.error);
+    }
+}

@@ -41,6 +41,45 @@ impl Case {
 
     pub(super) fn resolve_in(&self, file: &str) -> Result<Params<f64>, CaseError> {
         let v = Validator { file };
+        let wing = self.wing_in(&v)?;
+        let (c, span) = (wing.root_chord_m, wing.span_m);
+        let m = &self.mesh;
+        v.count("mesh.chordwise", m.chordwise, 2)?;
+        v.count("mesh.spanwise", m.spanwise, 1)?;
+        let motion = self.motion_in(&v, c)?;
+        let time = self.time_in(&v)?;
+        let wk = &self.wake;
+        v.positive("wake.core_radius_chords", wk.core_radius_chords)?;
+        v.positive("ks.rho_per_chord", self.ks.rho_per_chord)?;
+        v.finite("ks.limit_chords", self.ks.limit_chords)?;
+        let morphing = self.morphing(&v, c, span)?;
+        Ok(Params {
+            wing,
+            mesh: MeshParams {
+                chordwise: m.chordwise,
+                spanwise: m.spanwise,
+                chordwise_spacing: m.chordwise_spacing,
+                spanwise_spacing: m.spanwise_spacing,
+                last_ring: m.last_ring,
+            },
+            motion,
+            morphing,
+            time,
+            wake: WakeParams {
+                free: wk.free,
+                free_rows: wk.free_rows,
+                core_radius_m: wk.core_radius_chords * c,
+                symmetry: wk.symmetry,
+            },
+            forces: self.loads.forces,
+            power: self.loads.power,
+            ks_rho_per_m: self.ks.rho_per_chord / c,
+            ks_limit_m: self.ks.limit_chords * c,
+        })
+    }
+
+    /// `[wing]`, validated, in metres and radians.
+    fn wing_in(&self, v: &Validator) -> Result<Wing, CaseError> {
         let w = &self.wing;
         v.positive("wing.aspect_ratio", w.aspect_ratio)?;
         v.positive("wing.chord_m", w.chord_m)?;
@@ -51,10 +90,18 @@ impl Case {
         }
         let camber = parse_camber(&w.camber).map_err(|r| v.err("wing.camber", &r))?;
         let c = w.chord_m;
-        let span = w.aspect_ratio * c * 0.5 * (1.0 + w.taper_ratio);
-        let m = &self.mesh;
-        v.count("mesh.chordwise", m.chordwise, 2)?;
-        v.count("mesh.spanwise", m.spanwise, 1)?;
+        Ok(Wing {
+            span_m: w.aspect_ratio * c * 0.5 * (1.0 + w.taper_ratio),
+            root_chord_m: c,
+            taper_ratio: w.taper_ratio,
+            sweep_rad: w.sweep_deg.to_radians(),
+            camber,
+        })
+    }
+
+    /// `[flight]`, `[flapping]` and `[plunge]`, validated, in SI units and radians
+    /// (`c`: the root chord, m).
+    fn motion_in(&self, v: &Validator, c: f64) -> Result<Motion, CaseError> {
         let f = &self.flight;
         v.positive("flight.speed_m_s", f.speed_m_s)?;
         v.positive("flight.density_kg_m3", f.density_kg_m3)?;
@@ -67,6 +114,21 @@ impl Case {
         }
         v.finite("plunge.amplitude_chords", self.plunge.amplitude_chords)?;
         v.finite("plunge.phase_deg", self.plunge.phase_deg)?;
+        Ok(Motion {
+            speed_m_s: f.speed_m_s,
+            density_kg_m3: f.density_kg_m3,
+            omega_rad_s: 2.0 * f.speed_m_s * f.reduced_frequency / c,
+            root_pitch_rad: f.root_pitch_deg.to_radians(),
+            flap_amplitude_rad: self.flapping.amplitude_deg.to_radians(),
+            flap_phase_rad: self.flapping.phase_deg.to_radians(),
+            flap_axis: self.flapping.axis,
+            plunge_amplitude_m: self.plunge.amplitude_chords * c,
+            plunge_phase_rad: self.plunge.phase_deg.to_radians(),
+        })
+    }
+
+    /// `[time]`, validated: whole steps, the averaging window inside the run.
+    fn time_in(&self, v: &Validator) -> Result<TimeParams, CaseError> {
         let t = &self.time;
         v.count("time.steps_per_period", t.steps_per_period, 4)?;
         v.positive("time.periods", t.periods)?;
@@ -81,50 +143,7 @@ impl Case {
                 v.err("time.average_periods", "the averaging window must start after step 0 (shorter than the run)")
             );
         }
-        let wk = &self.wake;
-        v.positive("wake.core_radius_chords", wk.core_radius_chords)?;
-        v.positive("ks.rho_per_chord", self.ks.rho_per_chord)?;
-        v.finite("ks.limit_chords", self.ks.limit_chords)?;
-        let morphing = self.morphing(&v, c, span)?;
-        Ok(Params {
-            wing: Wing {
-                span_m: span,
-                root_chord_m: c,
-                taper_ratio: w.taper_ratio,
-                sweep_rad: w.sweep_deg.to_radians(),
-                camber,
-            },
-            mesh: MeshParams {
-                chordwise: m.chordwise,
-                spanwise: m.spanwise,
-                chordwise_spacing: m.chordwise_spacing,
-                spanwise_spacing: m.spanwise_spacing,
-                last_ring: m.last_ring,
-            },
-            motion: Motion {
-                speed_m_s: f.speed_m_s,
-                density_kg_m3: f.density_kg_m3,
-                omega_rad_s: 2.0 * f.speed_m_s * f.reduced_frequency / c,
-                root_pitch_rad: f.root_pitch_deg.to_radians(),
-                flap_amplitude_rad: self.flapping.amplitude_deg.to_radians(),
-                flap_phase_rad: self.flapping.phase_deg.to_radians(),
-                flap_axis: self.flapping.axis,
-                plunge_amplitude_m: self.plunge.amplitude_chords * c,
-                plunge_phase_rad: self.plunge.phase_deg.to_radians(),
-            },
-            morphing,
-            time: TimeParams { steps_per_period: t.steps_per_period, steps, average_from: steps - window },
-            wake: WakeParams {
-                free: wk.free,
-                free_rows: wk.free_rows,
-                core_radius_m: wk.core_radius_chords * c,
-                symmetry: wk.symmetry,
-            },
-            forces: self.loads.forces,
-            power: self.loads.power,
-            ks_rho_per_m: self.ks.rho_per_chord / c,
-            ks_limit_m: self.ks.limit_chords * c,
-        })
+        Ok(TimeParams { steps_per_period: t.steps_per_period, steps, average_from: steps - window })
     }
 
     fn morphing(&self, v: &Validator, c: f64, span: f64) -> Result<Morphing<f64>, CaseError> {

@@ -217,11 +217,7 @@ pub fn optimize_case(
     write("optimum.toml", optimum.to_toml_string().as_bytes())?;
     write("iterations.csv", &iterations_csv(&problem, &outcome)?)?;
     if count > 1 {
-        let mut w = csv::Writer::from_writer(Vec::new());
-        for r in &results {
-            w.serialize(r)?;
-        }
-        write("starts.csv", &w.into_inner().map_err(|e| e.into_error())?)?;
+        write("starts.csv", &starts_csv(&results)?)?;
     } else if dir.join("starts.csv").exists() {
         // A folder reused for one start: no stale list of another run's starts.
         std::fs::remove_file(dir.join("starts.csv"))
@@ -385,6 +381,15 @@ fn said(w: &Warning, feasible: bool, dir: &Path) -> String {
         Warning::Infeasible => format!("{w}; wrote the least-violating one"),
         _ => w.to_string(),
     }
+}
+
+/// `starts.csv`: how each start ended.
+fn starts_csv(results: &[StartResult]) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in results {
+        w.serialize(r)?;
+    }
+    Ok(w.into_inner().map_err(|e| e.into_error())?)
 }
 
 /// `iterations.csv`: each design point's efficiency, means, violation and design

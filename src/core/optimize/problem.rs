@@ -277,7 +277,7 @@ impl Problem {
     }
 
     /// [`Problem::evaluate`] with `gradient`, else [`Problem::evaluate_value`]: what
-    /// [`optimize_until`] asks of each point.
+    /// [`optimize_until`](super::optimize_until) asks of each point.
     pub fn evaluate_as(&self, x: &[f64], gradient: bool) -> Result<Evaluation, SolveError> {
         if gradient { self.evaluate(x) } else { self.evaluate_value(x) }
     }

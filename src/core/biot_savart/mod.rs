@@ -409,6 +409,7 @@ fn kernel<T: Real>(segs: &Segments<T>, px: &[T], py: &[T], pz: &[T], core2: T, u
     }
 }
 
+mod lattice;
 mod tangent;
 pub use tangent::add_induced_tangent;
 

@@ -1,5 +1,6 @@
 //! Kernel identities (docs/method.md, "The validation ladder", first rung).
-use super::tangent::{FACTOR_FROM, LATTICE_FROM, vertex_forms};
+use super::lattice::vertex_forms;
+use super::tangent::{FACTOR_FROM, LATTICE_FROM};
 use super::*;
 use std::f64::consts::PI;
 

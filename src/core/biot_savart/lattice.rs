@@ -301,6 +301,70 @@ impl<S: pulp::Simd> Ops<S> {
     }
 }
 
+/// [`PairVectors`]: `pair_terms` for one vector of points `p` against segment `A`, `B`
+/// (`r0 = B − A`; `core = δ² |r0|²`, `two_core = 2 δ²`, `g = Γ/(4π)`), operation for
+/// operation.
+#[inline(always)]
+fn pair_vectors<S: pulp::Simd>(
+    simd: S,
+    p: [S::f64s; 3],
+    [a, bb, r0]: [[f64; 3]; 3],
+    [core, two_core, g]: [f64; 3],
+) -> PairVectors<S> {
+    let o = Ops(simd);
+    let (zero, one) = (o.sp(0.0), o.sp(1.0));
+    let pv = p;
+    let r1 = [o.sub(pv[0], o.sp(a[0])), o.sub(pv[1], o.sp(a[1])), o.sub(pv[2], o.sp(a[2]))];
+    let r2 = [o.sub(pv[0], o.sp(bb[0])), o.sub(pv[1], o.sp(bb[1])), o.sub(pv[2], o.sp(bb[2]))];
+    let dot =
+        |x: &[S::f64s; 3], y: &[S::f64s; 3]| o.add(o.add(o.mul(x[0], y[0]), o.mul(x[1], y[1])), o.mul(x[2], y[2]));
+    let (sq1, sq2) = (dot(&r1, &r1), dot(&r2, &r2));
+    let norm = |sq| simd.select_f64s(simd.greater_than_f64s(sq, zero), simd.sqrt_f64s(sq), zero);
+    let (r1n, r2n) = (norm(sq1), norm(sq2));
+    let pp = o.mul(r1n, r2n);
+    let ss = dot(&r1, &r2);
+    let den = o.add(o.mul(pp, o.add(pp, ss)), o.sp(core));
+    let ok = simd.greater_than_f64s(den, o.sp(TINY));
+    let (has1, has2) = (simd.greater_than_f64s(r1n, zero), simd.greater_than_f64s(r2n, zero));
+    let (l1, l2, dd) =
+        (simd.select_f64s(has1, r1n, one), simd.select_f64s(has2, r2n, one), simd.select_f64s(ok, den, one));
+    let l12 = o.mul(l1, l2);
+    let rec = simd.div_f64s(one, o.mul(l12, dd));
+    let inv = simd.select_f64s(ok, o.mul(l12, rec), zero);
+    let i1 = simd.select_f64s(has1, o.mul(o.mul(l2, dd), rec), zero);
+    let i2 = simd.select_f64s(has2, o.mul(o.mul(l1, dd), rec), zero);
+    let h = o.mul(o.add(r1n, r2n), inv);
+    let q = o.add(o.mul(o.sp(2.0), pp), ss);
+    let (a1, a2) = (o.mul(o.mul(i1, q), r2n), o.mul(o.mul(i2, q), r1n));
+    let gi = o.mul(o.sp(g), inv);
+    let nh = simd.neg_f64s(h);
+    let grad1 = |k: usize| {
+        o.mul(gi, o.fma(nh, o.add(o.add(o.mul(r1[k], a1), o.mul(r2[k], pp)), o.sp(two_core * r0[k])), o.mul(r1[k], i1)))
+    };
+    let grad2 = |k: usize| {
+        o.mul(gi, o.fma(nh, o.sub(o.add(o.mul(r2[k], a2), o.mul(r1[k], pp)), o.sp(two_core * r0[k])), o.mul(r2[k], i2)))
+    };
+    let (g1, g2) = ([grad1(0), grad1(1), grad1(2)], [grad2(0), grad2(1), grad2(2)]);
+    let c = [
+        o.sub(o.mul(r1[1], r2[2]), o.mul(r1[2], r2[1])),
+        o.sub(o.mul(r1[2], r2[0]), o.mul(r1[0], r2[2])),
+        o.sub(o.mul(r1[0], r2[1]), o.mul(r1[1], r2[0])),
+    ];
+    let f = o.mul(o.sp(g), h);
+    PairVectors { r1, r2, h, f, g1, g2, c }
+}
+
+/// `pair_terms`' `Pair` in vectors of `S` (one pair per lane).
+struct PairVectors<S: pulp::Simd> {
+    r1: [S::f64s; 3],
+    r2: [S::f64s; 3],
+    h: S::f64s,
+    f: S::f64s,
+    g1: [S::f64s; 3],
+    g2: [S::f64s; 3],
+    c: [S::f64s; 3],
+}
+
 /// One segment against a block of points, in `S`'s vectors (pulp's explicit SIMD, so
 /// it vectorises whatever the compiler can prove about aliasing): the terms of
 /// `pair_terms`, operation for operation (the same products, sums, fused
@@ -323,56 +387,12 @@ fn lattice_lanes<S: pulp::Simd>(
     let r0 = [bb[0] - a[0], bb[1] - a[1], bb[2] - a[2]];
     let core = core2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
     let o = Ops(simd);
-    let (zero, one) = (o.sp(0.0), o.sp(1.0));
     // Whole vectors: 1, 2, 4 or 8 lanes divide the block.
     let vectors = S::as_simd_f64s(&p[0]).0.len();
     debug_assert!(S::as_simd_f64s(&p[0]).1.is_empty());
     for v in 0..vectors {
         let pv = [load::<S>(&p[0], v), load::<S>(&p[1], v), load::<S>(&p[2], v)];
-        // pair_terms.
-        let r1 = [o.sub(pv[0], o.sp(a[0])), o.sub(pv[1], o.sp(a[1])), o.sub(pv[2], o.sp(a[2]))];
-        let r2 = [o.sub(pv[0], o.sp(bb[0])), o.sub(pv[1], o.sp(bb[1])), o.sub(pv[2], o.sp(bb[2]))];
-        let dot =
-            |x: &[S::f64s; 3], y: &[S::f64s; 3]| o.add(o.add(o.mul(x[0], y[0]), o.mul(x[1], y[1])), o.mul(x[2], y[2]));
-        let (sq1, sq2) = (dot(&r1, &r1), dot(&r2, &r2));
-        let norm = |sq| simd.select_f64s(simd.greater_than_f64s(sq, zero), simd.sqrt_f64s(sq), zero);
-        let (r1n, r2n) = (norm(sq1), norm(sq2));
-        let pp = o.mul(r1n, r2n);
-        let ss = dot(&r1, &r2);
-        let den = o.add(o.mul(pp, o.add(pp, ss)), o.sp(core));
-        let ok = simd.greater_than_f64s(den, o.sp(TINY));
-        let (has1, has2) = (simd.greater_than_f64s(r1n, zero), simd.greater_than_f64s(r2n, zero));
-        let (l1, l2, dd) =
-            (simd.select_f64s(has1, r1n, one), simd.select_f64s(has2, r2n, one), simd.select_f64s(ok, den, one));
-        let l12 = o.mul(l1, l2);
-        let rec = simd.div_f64s(one, o.mul(l12, dd));
-        let inv = simd.select_f64s(ok, o.mul(l12, rec), zero);
-        let i1 = simd.select_f64s(has1, o.mul(o.mul(l2, dd), rec), zero);
-        let i2 = simd.select_f64s(has2, o.mul(o.mul(l1, dd), rec), zero);
-        let h = o.mul(o.add(r1n, r2n), inv);
-        let q = o.add(o.mul(o.sp(2.0), pp), ss);
-        let (a1, a2) = (o.mul(o.mul(i1, q), r2n), o.mul(o.mul(i2, q), r1n));
-        let gi = o.mul(o.sp(g), inv);
-        let nh = simd.neg_f64s(h);
-        let grad1 = |k: usize| {
-            o.mul(
-                gi,
-                o.fma(nh, o.add(o.add(o.mul(r1[k], a1), o.mul(r2[k], pp)), o.sp(two_core * r0[k])), o.mul(r1[k], i1)),
-            )
-        };
-        let grad2 = |k: usize| {
-            o.mul(
-                gi,
-                o.fma(nh, o.sub(o.add(o.mul(r2[k], a2), o.mul(r1[k], pp)), o.sp(two_core * r0[k])), o.mul(r2[k], i2)),
-            )
-        };
-        let (g1, g2) = ([grad1(0), grad1(1), grad1(2)], [grad2(0), grad2(1), grad2(2)]);
-        let c = [
-            o.sub(o.mul(r1[1], r2[2]), o.mul(r1[2], r2[1])),
-            o.sub(o.mul(r1[2], r2[0]), o.mul(r1[0], r2[2])),
-            o.sub(o.mul(r1[0], r2[1]), o.mul(r1[1], r2[0])),
-        ];
-        let f = o.mul(o.sp(g), h);
+        let PairVectors { r1, r2, h, f, g1, g2, c } = pair_vectors(simd, pv, [a, bb, r0], [core, two_core, g]);
         // The point's motion: c ⊗ (g∇_r1 h + g∇_r2 h) + [f r0]× (add_point_motion's).
         let gp = [o.add(g1[0], g2[0]), o.add(g1[1], g2[1]), o.add(g1[2], g2[2])];
         let fr0 = [o.mul(f, o.sp(r0[0])), o.mul(f, o.sp(r0[1])), o.mul(f, o.sp(r0[2]))];

@@ -36,12 +36,13 @@ enum Command {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => exit_on_argument_error(e),
+    };
+    commands::interrupt::install();
     let result = match cli.command {
-        Some(Command::Cases) => {
-            commands::list_cases();
-            Ok(())
-        }
+        Some(Command::Cases) => commands::list_cases(),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Check(args)) => check::run(args),
         Some(Command::Study(args)) => study::run(args),
@@ -53,6 +54,21 @@ fn main() {
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        let interrupted = e.downcast_ref::<commands::interrupt::Interrupted>().is_some();
+        std::process::exit(if interrupted { commands::interrupt::EXIT_CODE } else { 1 });
     }
+}
+
+/// `--help` and `--version` print as clap prints them (exit 0); a wrong argument is one
+/// line on stderr and exit 1, as every other error.
+fn exit_on_argument_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+        e.exit();
+    }
+    let text = e.render().to_string();
+    let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: invalid arguments");
+    let first = first.strip_prefix("error: ").unwrap_or(first);
+    eprintln!("error: {first} (flapwing help lists the commands, flapwing help COMMAND the arguments)");
+    std::process::exit(1);
 }

@@ -63,7 +63,7 @@ fn default_output_folder_is_fresh_and_runs_are_not_overwritten() {
     assert!(dir.path().join("runs/paper-k0.1-002/summary.json").exists());
     let o = flapwing(&["simulate", &case("paper-k0.1.toml"), "--out", "runs/paper-k0.1-001"], dir.path());
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("already holds a run"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("already holds files"));
 }
 
 /// Each bad input: exit code 1, one line on stderr naming the culprit, no panic,
@@ -272,12 +272,14 @@ fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
 fn a_failed_study_row_is_marked_and_the_others_run() {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("study");
-    std::fs::create_dir_all(&out).expect("out");
-    std::fs::write(out.join("row2"), b"in the way").expect("a file where row2/ goes");
-    let o = flapwing(
-        &["study", "table3", "--rows", "1,2,4", "--max-iter", "2", "--out", out.to_str().expect("utf-8")],
-        dir.path(),
-    );
+    // Row 2 fails as a row whose folder cannot be written did, before every run wrote
+    // into a private folder of its own.
+    let o = Command::new(env!("CARGO_BIN_EXE_flapwing"))
+        .args(["study", "table3", "--rows", "1,2,4", "--max-iter", "2", "--out", out.to_str().expect("utf-8")])
+        .env("FLAPWING_TEST_FAULT", "row2")
+        .current_dir(dir.path())
+        .output()
+        .expect("binary runs");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("row 2: error:") && stderr.contains("study table3: row 2 failed"), "{stderr}");
@@ -287,7 +289,7 @@ fn a_failed_study_row_is_marked_and_the_others_run() {
     let col = |name: &str| header.iter().position(|h| h == name).expect("column");
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.expect("record")).collect();
     assert_eq!(rows.len(), 3, "{table}");
-    assert!(rows[1][col("error")].contains("cannot create") && &rows[1][col("efficiency")] == "NaN", "{table}");
+    assert!(rows[1][col("error")].contains("on purpose") && &rows[1][col("efficiency")] == "NaN", "{table}");
     for k in [0, 2] {
         let eta: f64 = rows[k][col("efficiency")].parse().expect("number");
         assert!(eta.is_finite() && rows[k][col("error")].is_empty(), "{table}");
@@ -353,7 +355,15 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
             args.extend(["--set", s]);
         }
         args.extend(extra);
-        let o = flapwing(&args, dir.path());
+        // The figures fail as they did with a folder where loads.png goes, before every
+        // run wrote into a private folder of its own.
+        let fault = if name == "figures" { "figures" } else { "" };
+        let o = Command::new(env!("CARGO_BIN_EXE_flapwing"))
+            .args(&args)
+            .env("FLAPWING_TEST_FAULT", fault)
+            .current_dir(dir.path())
+            .output()
+            .expect("binary runs");
         let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
         assert!(o.status.success(), "{stderr}");
         let summary: serde_json::Value =
@@ -393,18 +403,15 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
     assert_eq!(s["feasible"], false);
     let least = rows.iter().map(|r| r[viol]).fold(f64::INFINITY, f64::min);
     assert!(close(s["max_violation"].as_f64().expect("number"), least));
-    // A figure that cannot be written (a folder stands where loads.png goes) is a
-    // warning: the summary is still written, and no figure is left, this run's or
-    // the stale one of an earlier run.
+    // A figure that cannot be drawn is a warning: the summary is still written, and no
+    // figure is left.
     let figures = dir.path().join("figures");
-    std::fs::create_dir_all(figures.join("loads.png")).expect("a folder in the way");
-    std::fs::write(figures.join("normal_force.png"), b"an earlier run's").expect("a stale figure");
     let (stderr, s, _, _) = run("figures", &["--max-iter", "2"]);
     assert!(stderr.contains("warning: the figures could not be drawn"), "{stderr}");
     assert!(
         s["warnings"].as_array().expect("warnings").iter().any(|w| w.as_str().is_some_and(|w| w.contains("figures")))
     );
-    for f in ["normal_force.png", "shape.png", "schedules.png"] {
+    for f in ["loads.png", "normal_force.png", "shape.png", "schedules.png"] {
         assert!(!figures.join(f).exists(), "{f} left behind");
     }
     assert!(figures.join("optimum.toml").exists());

@@ -63,20 +63,33 @@ pub fn carry_schedules(from: &Case, into: &mut Case) {
     bend(&from.morphing.bend2, &mut into.morphing.bend2);
 }
 
-/// `case` with the variables of `problem` (made from it) set to `x` (case units).
+/// `case` with the variables of `problem` (made from it) set to `x` (case units),
+/// validated.
 pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
+    Ok(Case::from_toml_str(&case.to_toml_string(), "optimum", &design_sets(problem, x))?)
+}
+
+/// [`case_at`] without the validation: a design the case's checks refuse (say, a bend
+/// that folds a short wing too far), to be written for the user to see.
+pub fn case_at_unchecked(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
+    Ok(Case::from_toml_str_unchecked(&case.to_toml_string(), "optimum", &design_sets(problem, x))?)
+}
+
+/// The `--set` overrides that put `x` into a case (numbers in Rust's shortest
+/// round-trip form, which TOML reads back as the same float: `1e300`, `45.0`).
+fn design_sets(problem: &Problem, x: &[f64]) -> Vec<String> {
     let mut sets = Vec::new();
     let d = problem.design_at(x);
     for (k, v) in problem.design.iter().enumerate() {
         match v.name.split_once('[') {
-            None => sets.push(format!("morphing.{}={}", v.name, d[k])),
+            None => sets.push(format!("morphing.{}={:?}", v.name, d[k])),
             Some((base, _)) => {
                 let knots: Vec<String> = problem
                     .design
                     .iter()
                     .zip(&d)
                     .filter(|(w, _)| w.name.starts_with(&format!("{base}[")))
-                    .map(|(_, x)| x.to_string())
+                    .map(|(_, x)| format!("{x:?}"))
                     .collect();
                 let s = format!("morphing.{base}=[{}]", knots.join(", "));
                 if !sets.contains(&s) {
@@ -85,7 +98,7 @@ pub fn case_at(case: &Case, problem: &Problem, x: &[f64]) -> Result<Case> {
             }
         }
     }
-    Ok(Case::from_toml_str(&case.to_toml_string(), "optimum", &sets)?)
+    sets
 }
 
 #[cfg(test)]

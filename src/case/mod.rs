@@ -12,6 +12,7 @@
 pub mod edit;
 mod overrides;
 mod resolve;
+mod shape;
 
 use overrides::{apply_override, syntax_error};
 
@@ -50,6 +51,17 @@ pub enum CaseError {
         /// Why it is refused.
         reason: String,
     },
+}
+
+/// The largest case file read (1 MiB; the shipped ones are under 2 KiB).
+pub const MAX_CASE_BYTES: u64 = 1 << 20;
+
+impl CaseError {
+    /// An [`CaseError::Invalid`] with the key and the reason cut to a readable length
+    /// (a message never echoes a long input whole).
+    pub fn invalid(file: &str, key: &str, reason: &str) -> Self {
+        Self::Invalid { file: shape::cut(file, 200), key: shape::cut(key, 80), reason: shape::cut(reason, 300) }
+    }
 }
 
 /// 1.0: the default chord (m), taper ratio, speed (m/s) and density (kg/m³) of the
@@ -404,26 +416,43 @@ pub struct Case {
 }
 
 impl Case {
-    /// Read `path`, apply `overrides` (`key=value`), deserialise and validate.
+    /// Read `path` (at most [`MAX_CASE_BYTES`]), apply `overrides` (`key=value`),
+    /// deserialise and validate.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, CaseError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| CaseError::Io { file: file.clone(), reason: e.to_string() })?;
+        let io = |reason: String| CaseError::Io { file: file.clone(), reason };
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_CASE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(|e| io(e.to_string()))?;
+        if bytes.len() as u64 > MAX_CASE_BYTES {
+            return Err(io(format!("larger than {} KiB, which no case file is", MAX_CASE_BYTES / 1024)));
+        }
+        let text = String::from_utf8(bytes).map_err(|_| io("not UTF-8 text".into()))?;
         Self::from_toml_str(&text, &file, overrides)
     }
 
     /// Parse case text (`file` names it in errors).
     pub fn from_toml_str(text: &str, file: &str, overrides: &[String]) -> Result<Self, CaseError> {
+        let case = Self::from_toml_str_unchecked(text, file, overrides)?;
+        case.resolve_in(file)?;
+        case.settings_in(file)?;
+        Ok(case)
+    }
+
+    /// Parse case text into its sections, without the checks of values that
+    /// [`Case::from_toml_str`] makes after it (ranges, the mesh, the time).
+    pub fn from_toml_str_unchecked(text: &str, file: &str, overrides: &[String]) -> Result<Self, CaseError> {
         let mut table: toml::Table = toml::from_str(text).map_err(|e| syntax_error(file, text, &e))?;
         for o in overrides {
             apply_override(&mut table, o)?;
         }
+        shape::check(&table, file)?;
         let case: Case = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
-            CaseError::Invalid { file: file.into(), key, reason: e.into_inner().message().trim().to_string() }
+            CaseError::invalid(file, &key, &shape::plain(e.into_inner().message()))
         })?;
-        case.resolve_in(file)?;
-        case.settings_in(file)?;
         Ok(case)
     }
 

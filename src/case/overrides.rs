@@ -5,13 +5,16 @@ use super::CaseError;
 
 pub(super) fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> CaseError {
     let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(1);
-    CaseError::Syntax { file: file.into(), line, reason: e.message().trim().replace('\n', " ") }
+    CaseError::Syntax {
+        file: file.into(),
+        line,
+        reason: super::shape::cut(&e.message().trim().replace("\n", " "), 300),
+    }
 }
 
 /// Apply one `key=value` override (the value parsed as TOML, a bare word as a string).
 pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), CaseError> {
-    let bad =
-        |key: &str, reason: &str| CaseError::Invalid { file: "--set".into(), key: key.into(), reason: reason.into() };
+    let bad = |key: &str, reason: &str| CaseError::invalid("--set", key, reason);
     let (key, raw) = spec.split_once('=').ok_or_else(|| bad(spec, "expected key=value"))?;
     let key = key.trim();
     let value = parse_value(raw.trim()).ok_or_else(|| bad(key, &format!("`{raw}` is not a TOML value")))?;

@@ -46,6 +46,8 @@ impl Case {
         let m = &self.mesh;
         v.count("mesh.chordwise", m.chordwise, 2)?;
         v.count("mesh.spanwise", m.spanwise, 1)?;
+        self.countable("mesh.chordwise", &v, m.chordwise as f64, MAX_PANELS, "panels")?;
+        self.countable("mesh.spanwise", &v, m.spanwise as f64, MAX_PANELS, "panels")?;
         let motion = self.motion_in(&v, c)?;
         let time = self.time_in(&v)?;
         let wk = &self.wake;
@@ -133,6 +135,8 @@ impl Case {
         v.count("time.steps_per_period", t.steps_per_period, 4)?;
         v.positive("time.periods", t.periods)?;
         v.positive("time.average_periods", t.average_periods)?;
+        self.countable("time.steps_per_period", v, t.steps_per_period as f64, MAX_STEPS, "steps")?;
+        self.countable("time.periods", v, t.periods * t.steps_per_period as f64, MAX_STEPS, "steps")?;
         let steps = whole_steps(t.periods, t.steps_per_period)
             .ok_or_else(|| v.err("time.periods", "periods x steps_per_period must be a whole number of steps"))?;
         let window = whole_steps(t.average_periods, t.steps_per_period).ok_or_else(|| {
@@ -229,6 +233,46 @@ fn shape(v: &Validator, key: &str, given: Option<&Vec<f64>>, default: Vec<f64>) 
     Ok(ModeShape { coefficients })
 }
 
+/// Most panels in either direction (a count beyond it could overflow the solver's
+/// sizes; its matrix alone would be 80 GB at 100000 panels, which the run's own memory
+/// estimate refuses long before).
+const MAX_PANELS: f64 = 100_000.0;
+
+/// Most steps of a run (over 10⁴ times the paper's).
+const MAX_STEPS: f64 = 1e6;
+
+impl Case {
+    /// `n` (what `key` makes, in `unit`) is at most `max`; else an error that gives the
+    /// run's estimated memory and time at the case's sizes.
+    fn countable(&self, key: &str, v: &Validator, n: f64, max: f64, unit: &str) -> Result<(), CaseError> {
+        if n <= max {
+            return Ok(());
+        }
+        let t = &self.time;
+        let size = crate::core::estimate::Size {
+            chordwise: self.mesh.chordwise as f64,
+            spanwise: self.mesh.spanwise as f64,
+            steps: (t.periods * t.steps_per_period as f64).max(1.0),
+            symmetry: self.wake.symmetry,
+            free_wake: self.wake.free,
+            free_rows: self.wake.free_rows as f64,
+            directions: 0.0,
+        };
+        let e = crate::core::estimate::Estimate::of(size);
+        use crate::core::estimate::{bytes, duration};
+        Err(v.err(
+            key,
+            &format!(
+                "{n:.3e} {unit}, more than the {max:.0e} a run may have: it would need {} of memory and {:.1e} \
+                 Biot-Savart evaluations ({} at 1e9 a second)",
+                bytes(e.memory_bytes),
+                e.pairs,
+                duration(e.pairs * 1e-9)
+            ),
+        ))
+    }
+}
+
 fn whole_steps(periods: f64, spp: usize) -> Option<usize> {
     let s = periods * spp as f64;
     let r = s.round();
@@ -241,7 +285,7 @@ struct Validator<'a> {
 
 impl Validator<'_> {
     fn err(&self, key: &str, reason: &str) -> CaseError {
-        CaseError::Invalid { file: self.file.into(), key: key.into(), reason: reason.into() }
+        CaseError::invalid(self.file, key, reason)
     }
     fn finite(&self, key: &str, x: f64) -> Result<(), CaseError> {
         if x.is_finite() { Ok(()) } else { Err(self.err(key, &format!("must be finite, got {x}"))) }

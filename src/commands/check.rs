@@ -1,7 +1,8 @@
 //! `flapwing check`: validate a case and print its resolved parameters.
 
-use super::open;
-use anyhow::Result;
+use super::{Budget, open, within_budget};
+use anyhow::{Context, Result};
+use std::fmt::Write;
 use std::path::PathBuf;
 
 /// `flapwing check`'s arguments.
@@ -12,15 +13,25 @@ pub struct Args {
     /// Override a key by its dotted path (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    #[command(flatten)]
+    budget: Budget,
 }
 
-/// Resolve the case; print the derived quantities (as `#` lines) and the case as TOML.
-pub fn run(Args { case, set }: Args) -> Result<()> {
+/// Resolve the case, estimate its cost (refused as `simulate` refuses it) and compute
+/// its first step (so "valid" means it runs); print the derived quantities and the
+/// estimate (as `#` lines) and the case as TOML.
+pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let p = case.resolve()?;
-    println!("# {}: valid", path.display());
-    println!(
+    let e = within_budget(path, &p, 0, budget)?;
+    flapwing::core::solver::Simulation::new(p.clone())
+        .advance()
+        .with_context(|| format!("{}: the first step cannot be computed", path.display()))?;
+    let mut out = String::new();
+    writeln!(out, "# {}: valid", path.display())?;
+    writeln!(
+        out,
         "# span {:.6} m, root chord {:.6} m, S {:.6} m^2, omega {:.6} rad/s, period {:.6} s, dt {:.6} s",
         p.wing.span_m,
         p.wing.root_chord_m,
@@ -28,15 +39,22 @@ pub fn run(Args { case, set }: Args) -> Result<()> {
         p.motion.omega_rad_s,
         p.period_s(),
         p.dt_s()
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "# steps 0..={}, averaged over steps {}..={}, wing panels {} per half",
         p.time.steps,
         p.time.average_from,
         p.time.steps,
         p.mesh.chordwise * p.mesh.spanwise
-    );
-    println!("# kernels: {}", flapwing::core::biot_savart::instruction_set());
-    print!("{}", case.to_toml_string());
-    Ok(())
+    )?;
+    writeln!(
+        out,
+        "# estimate: {} of memory, {:.2e} Biot-Savart evaluations",
+        flapwing::core::estimate::bytes(e.memory_bytes),
+        e.pairs
+    )?;
+    writeln!(out, "# kernels: {}", flapwing::core::biot_savart::instruction_set())?;
+    out.push_str(&case.to_toml_string());
+    super::print(&out)
 }

@@ -1,12 +1,13 @@
 //! `flapwing gradient`: the gradients of the cycle means (and KS) with respect to the
 //! design variables, and with `--modal` the per-step modal sensitivities (Figs 10–12).
 
-use super::open;
+use super::{Budget, open, within_budget};
 use anyhow::{Context, Result, bail};
 use flapwing::core::params::{Mode, Params};
 use flapwing::core::sensitivity::{Function, Method, ModalSensitivity, design_variables, gradients};
 use flapwing::core::solver::Simulation;
 use flapwing::output;
+use flapwing::output::run_dir::RunDir;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -36,11 +37,16 @@ pub struct Args {
     /// Output folder (default: a fresh runs/<case>-gradient-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the folder --out names if it holds files (as simulate --force).
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    budget: Budget,
 }
 
 /// Compute the gradients; write `gradient.json` (and with `--modal` the modal
 /// sensitivities and their figures); print a one-line summary.
-pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) -> Result<()> {
+pub fn run(Args { case, set, method, step, modal, variables: only, out, force, budget }: Args) -> Result<()> {
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let params = case.resolve()?;
@@ -63,7 +69,9 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) 
     if let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str())) {
         bail!("--variable {bad}: no such design variable in {}; it has: {}", path.display(), names.join(", "));
     }
-    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-gradient"));
+    let directions = if method == Method::Direct { all.len() } else { 1 };
+    within_budget(path, &params, directions, budget)?;
+    let run = RunDir::new(out.as_deref(), path, "-gradient", force)?;
     let started = Instant::now();
     let g = gradients(&params, method).with_context(|| format!("{}: simulation failed", path.display()))?;
     let seconds = started.elapsed().as_secs_f64();
@@ -89,13 +97,11 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out }: Args) 
         },
         "seconds": seconds,
     });
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     if modal {
-        write_modal(&params, &dir).with_context(|| format!("{}: modal sensitivity failed", path.display()))?;
+        write_modal(&params, run.path()).with_context(|| format!("{}: modal sensitivity failed", path.display()))?;
     }
-    let file = dir.join("gradient.json");
-    output::write_atomic(&file, serde_json::to_string_pretty(&json)?.as_bytes())
-        .with_context(|| format!("{}: cannot write", file.display()))?;
+    run.write("gradient.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
+    let file = run.commit()?.join("gradient.json");
     println!(
         "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
         path.display(),

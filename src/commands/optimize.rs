@@ -1,13 +1,15 @@
 //! `flapwing optimize`: run the optimizer on a case from one or more starts and write
 //! the best run's folder (`optimum.toml`, `iterations.csv`, the figures, `summary.json`).
 
-use super::open;
+use super::interrupt::{self, Interrupted};
+use super::{Budget, open, within_budget};
 use anyhow::{Context, Result, bail};
 use flapwing::case::Case;
-use flapwing::case::edit::case_at;
-use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Outcome, Problem, Settings, Warning, optimize};
+use flapwing::case::edit::{case_at, case_at_unchecked};
+use flapwing::core::optimize::{CONSTRAINT_TOLERANCE, Outcome, Problem, Settings, Warning, optimize_until};
 use flapwing::output;
 use flapwing::output::figures::{FIGURES, optimum_figures};
+use flapwing::output::run_dir::RunDir;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -36,17 +38,28 @@ pub struct Args {
     /// Output folder (default: a fresh runs/<case>-optimize-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the folder --out names if it holds files (as simulate --force).
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    budget: Budget,
 }
 
 /// Optimize the case; write its folder ([`optimize_case`]); print each start's and the
-/// kept design's one-line summary and the warnings.
-pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out }: Args) -> Result<()> {
+/// kept design's one-line summary and the warnings. Interrupted (Ctrl-C, SIGTERM), it
+/// writes the best design so far and exits with [`interrupt::EXIT_CODE`].
+pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, budget }: Args) -> Result<()> {
     let starts = Starts { count: starts, seed };
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let warm = warm_start.map(|w| Case::load(&w, &[])).transpose()?;
-    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, "-optimize"));
-    let o = optimize_case(path, &case, warm.as_ref(), max_iter, starts, &dir)?;
+    let params = case.resolve()?;
+    let variables = flapwing::core::sensitivity::design_variables(&params).len();
+    within_budget(path, &params, variables, budget)?;
+    let run = RunDir::new(out.as_deref(), path, "-optimize", force)?;
+    interrupt::polled();
+    let o = optimize_case(path, &case, warm.as_ref(), max_iter, starts, run.path(), run.target())?;
+    let dir = run.commit()?;
     if starts.count > 1 {
         for r in &o.starts {
             println!(
@@ -81,6 +94,9 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out }: Args) ->
         o.status,
         dir.display()
     );
+    if o.interrupted {
+        return Err(Interrupted(format!(": the best design so far is {}", dir.join("optimum.toml").display())).into());
+    }
     Ok(())
 }
 
@@ -123,6 +139,8 @@ pub struct Optimized {
     /// bounds, design points that could not be simulated, the evaluation limit
     /// reached, no feasible design); also `summary.json`'s `warnings`.
     pub warnings: Vec<String>,
+    /// Ctrl-C or SIGTERM ended it (the best design so far is what was written).
+    pub interrupted: bool,
 }
 
 /// Where the optimizer starts: the case's own start (or the warm start) and
@@ -177,8 +195,10 @@ pub struct StartResult {
 /// Optimize `case` (its scheduled coefficients are the variables; `warm` replaces the
 /// start where it names the same variables) from each of `starts`, each with up to
 /// `max_iter` evaluations, and write the best run's `optimum.toml`, `iterations.csv`
-/// and `summary.json` (last) into `dir`, with `starts.csv` when there is more than one
-/// start. The best run: the highest feasible efficiency, else the least violation.
+/// and `summary.json` (last) into `dir` (the folder that will be `target`), with
+/// `starts.csv` when there is more than one start. The best run: the highest feasible
+/// efficiency, else the least violation. On an interrupt the starts end at once and
+/// the best design so far is written, its status `interrupted`.
 pub fn optimize_case(
     path: &Path,
     case: &Case,
@@ -186,6 +206,7 @@ pub fn optimize_case(
     max_iter: u32,
     starts: Starts,
     dir: &Path,
+    target: &Path,
 ) -> Result<Optimized> {
     let settings = case.optimize_settings()?;
     let problem =
@@ -196,20 +217,39 @@ pub fn optimize_case(
     let count = starts.count.max(1);
     let mut runs = run_starts(&problem, &x0, &name, Starts { count, seed: starts.seed }, max_iter);
     let seconds = started.elapsed().as_secs_f64();
+    let interrupted = interrupt::interrupted();
     let results: Vec<StartResult> = runs.iter().enumerate().map(|(s, (o, secs))| start_result(s, o, *secs)).collect();
     let Some(chosen) = choose(&results) else {
-        if count > 1 {
-            bail!("{}: no start could be simulated", path.display());
+        if interrupted {
+            return Err(Interrupted(" before the first design point was simulated: nothing was written".into()).into());
         }
-        bail!("{}: the start point cannot be simulated", path.display());
+        let why = runs.iter().find_map(|(o, _)| o.failures.first()).map_or(String::new(), |(_, e)| format!(": {e}"));
+        if count > 1 {
+            bail!("{}: no start could be simulated{why}", path.display());
+        }
+        bail!("{}: the start point cannot be simulated{why}", path.display());
     };
     let outcome = runs.swap_remove(chosen).0;
     let feasible = outcome.best.is_some();
     let mut warnings: Vec<String> =
-        start_warnings.iter().chain(&outcome.warnings(max_iter)).map(|w| said(w, feasible, dir)).collect();
+        start_warnings.iter().chain(&outcome.warnings(max_iter)).map(|w| said(w, feasible, target)).collect();
     let best = &outcome.history[outcome.chosen().unwrap_or(0)];
-    let optimum = case_at(case, &problem, &best.x)?;
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let (optimum, valid) = match case_at(case, &problem, &best.x) {
+        Ok(c) => (c, true),
+        Err(e) => {
+            warnings.push(format!(
+                "the optimum fails the case's checks ({e:#}); it is written as found, and simulate refuses it until that is changed"
+            ));
+            (case_at_unchecked(case, &problem, &best.x)?, false)
+        }
+    };
+    if interrupted {
+        warnings.push(format!(
+            "interrupted after {} design points; the best {} design so far is written",
+            outcome.history.len(),
+            if feasible { "feasible" } else { "(least-violating)" }
+        ));
+    }
     let write = |name: &str, bytes: &[u8]| {
         output::write_atomic(&dir.join(name), bytes)
             .with_context(|| format!("{}: cannot write", dir.join(name).display()))
@@ -218,10 +258,6 @@ pub fn optimize_case(
     write("iterations.csv", &iterations_csv(&problem, &outcome)?)?;
     if count > 1 {
         write("starts.csv", &starts_csv(&results)?)?;
-    } else if dir.join("starts.csv").exists() {
-        // A folder reused for one start: no stale list of another run's starts.
-        std::fs::remove_file(dir.join("starts.csv"))
-            .with_context(|| format!("{}: cannot remove", dir.join("starts.csv").display()))?;
     }
     // In the case's own terms (a sin/cos pair as amplitude and phase).
     let vars: serde_json::Map<String, serde_json::Value> = problem
@@ -232,9 +268,16 @@ pub fn optimize_case(
         .collect();
     // The figures re-run the baseline and the optimum; a figure that cannot be drawn
     // costs a warning, not the optimization's results.
-    let figures = || -> Result<()> { optimum_figures(&case.resolve()?, &optimum.resolve()?, dir) };
-    if let Err(e) = figures() {
-        // No mix of this run's figures and an earlier run's in a reused folder.
+    let figures = || -> Result<()> {
+        if super::test_fault("figures") {
+            bail!("failed on purpose (FLAPWING_TEST_FAULT=figures)");
+        }
+        optimum_figures(&case.resolve()?, &optimum.resolve()?, dir)
+    };
+    if interrupted || !valid {
+        // No figures: they would re-run the baseline and the optimum.
+    } else if let Err(e) = figures() {
+        // No figure of a set that could not be finished.
         for f in FIGURES {
             let _ = std::fs::remove_file(dir.join(f));
         }
@@ -247,7 +290,7 @@ pub fn optimize_case(
         "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
         "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
         "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
-        "seconds": seconds, "status": outcome.status.to_string(),
+        "seconds": seconds, "status": if interrupted { "interrupted".to_string() } else { outcome.status.to_string() },
         "chosen_start": chosen, "starts": results,
         "design_variables": vars,
         "baseline": { "efficiency": b.efficiency, "CL": b.cl, "CT": b.ct, "CP": b.cp },
@@ -266,11 +309,12 @@ pub fn optimize_case(
         gradients: outcome.gradients,
         simulations: outcome.simulations,
         seconds,
-        status: outcome.status.to_string(),
+        status: if interrupted { "interrupted".into() } else { outcome.status.to_string() },
         starts: results,
         chosen_start: chosen,
         free: problem.variables.len(),
         warnings,
+        interrupted,
     })
 }
 
@@ -281,8 +325,20 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
     if let Some(w) = warm {
         let all = Settings { free: None, ..settings };
         let start = Problem::with_settings(w.resolve()?, all).context("the warm start")?;
+        let mut shared = 0;
         for (k, v) in problem.variables.iter().enumerate() {
-            x0[k] = start.variables.iter().find(|s| s.name == v.name).map_or(x0[k], |s| s.value);
+            if let Some(s) = start.variables.iter().find(|s| s.name == v.name) {
+                x0[k] = s.value;
+                shared += 1;
+            }
+        }
+        if shared == 0 {
+            let names = |p: &Problem| p.variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+            bail!(
+                "--warm-start: it shares no design variable with the case (it has {}; the case has {})",
+                names(&start),
+                names(problem)
+            );
         }
     }
     // A start beyond a bound starts at the bound, and the user is told.
@@ -293,11 +349,15 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
 /// [`RANDOM_START_SPAN`] of each bound), each with a progress bar; each run's outcome
 /// and seconds.
 fn run_starts(problem: &Problem, x0: &[f64], name: &str, starts: Starts, max_iter: u32) -> Vec<(Outcome, f64)> {
+    let stop = interrupt::interrupted;
     let count = starts.count;
     let b = problem.baseline;
     let mut rng = fastrand::Rng::with_seed(starts.seed);
     let mut runs = Vec::with_capacity(count);
     for s in 0..count {
+        if s > 0 && stop() {
+            break;
+        }
         let x = if s == 0 {
             x0.to_vec()
         } else {
@@ -312,19 +372,25 @@ fn run_starts(problem: &Problem, x0: &[f64], name: &str, starts: Starts, max_ite
         let bar = output::progress(u64::from(max_iter), &label);
         let mut best_eta = f64::NEG_INFINITY;
         let run_started = Instant::now();
-        let outcome = optimize(problem, &x, max_iter, &mut |e| {
-            if e.violation <= CONSTRAINT_TOLERANCE {
-                best_eta = best_eta.max(e.efficiency());
-            }
-            bar.inc(1);
-            bar.set_prefix(format!(
-                "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
-                e.efficiency(),
-                best_eta,
-                b.efficiency,
-                e.violation
-            ));
-        });
+        let outcome = optimize_until(
+            problem,
+            &x,
+            max_iter,
+            &mut |e| {
+                if e.violation <= CONSTRAINT_TOLERANCE {
+                    best_eta = best_eta.max(e.efficiency());
+                }
+                bar.inc(1);
+                bar.set_prefix(format!(
+                    "eta {:.4} (best feasible {:.4}, baseline {:.4}) violation {:.1e}",
+                    e.efficiency(),
+                    best_eta,
+                    b.efficiency,
+                    e.violation
+                ));
+            },
+            &stop,
+        );
         bar.finish_and_clear();
         runs.push((outcome, run_started.elapsed().as_secs_f64()));
     }

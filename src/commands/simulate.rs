@@ -1,9 +1,12 @@
 //! `flapwing simulate`: run a case and write its folder.
 
-use super::open;
-use anyhow::{Context, Result, bail};
+use super::interrupt::{self, Interrupted};
+use super::{Budget, open, within_budget};
+use anyhow::{Context, Result};
+use flapwing::core::sanity;
 use flapwing::core::solver::Simulation;
 use flapwing::output;
+use flapwing::output::run_dir::RunDir;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -18,30 +21,39 @@ pub struct Args {
     /// Output folder (default: a fresh runs/<case>-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Allow writing into a folder that already holds a run.
+    /// Replace the folder --out names if it holds files (the old run's files are
+    /// deleted once the new run is in place; other files are kept).
     #[arg(long)]
     force: bool,
+    #[command(flatten)]
+    budget: Budget,
 }
 
-/// Run the case; write `history.csv`, `wing.vtp`, `wake.vtp`, `case.toml` and (last)
-/// `summary.json`; print a one-line summary.
-pub fn run(Args { case, set, out, force }: Args) -> Result<()> {
+/// Run the case; write `history.csv`, `wing.vtp`, `wake.vtp`, `case.toml` and
+/// `summary.json` into a folder that appears whole at the end; print a one-line
+/// summary, and a warning for each physically impossible mean.
+pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let params = case.resolve()?;
-    let dir = out.unwrap_or_else(|| output::fresh_run_dir(path, ""));
-    if dir.join("summary.json").exists() && !force {
-        bail!("{}: already holds a run (summary.json); choose another --out or pass --force", dir.display());
-    }
+    within_budget(path, &params, 0, budget)?;
+    let run = RunDir::new(out.as_deref(), path, "", force)?;
+    interrupt::polled();
     let started = Instant::now();
     let mut sim = Simulation::new(params);
-    let means = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
+    let bar = output::progress(sim.params().time.steps as u64, &path.display().to_string());
+    while !sim.is_done() {
+        if interrupt::interrupted() {
+            return Err(Interrupted(format!(" at step {}: nothing was written", sim.step())).into());
+        }
+        sim.advance().with_context(|| format!("{}: simulation failed", path.display()))?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let means = sim.means();
     let seconds = started.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
-        output::write_atomic(&dir.join(name), bytes)
-            .with_context(|| format!("{}: cannot write", dir.join(name).display()))
-    };
+    let verdict = sanity::judge(&means, sim.params());
+    let write = |name: &str, bytes: &[u8]| run.write(name, bytes);
     write("history.csv", &output::history_csv(&sim)?)?;
     let lat = sim.lattice();
     let wing = output::lattice_vtp(
@@ -61,16 +73,21 @@ pub fn run(Args { case, set, out, force }: Args) -> Result<()> {
         "CP": means.cp,
         "CP_force": means.cp_force,
         "CP_pressure": means.cp_pressure,
-        "efficiency": if means.cp.abs() > 1e-12 { Some(means.efficiency) } else { None },
+        "efficiency": verdict.efficiency,
+        "no_efficiency": verdict.no_efficiency,
         "steps": sim.step(),
         "average_from_step": sim.params().time.average_from,
         "wing_panels": sim.wing_panels() * halves,
         "wake_panels": wake.panels() * halves,
         "seconds": seconds,
+        "warnings": verdict.warnings,
     });
     write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
-    // With no flapping there is no power and no efficiency.
-    let eta = if means.cp.abs() > 1e-12 { format!("{:.4}", means.efficiency) } else { "n/a".into() };
+    let dir = run.commit()?;
+    for w in &verdict.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    let eta = verdict.efficiency.map_or_else(|| "n/a".into(), |e| format!("{e:.4}"));
     println!(
         "{}: CL {:.4}  CT {:.4}  CP {:.4}  eta {eta}  ({} steps, {} wake panels, {:.3} s) -> {}",
         path.display(),

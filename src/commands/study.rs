@@ -1,12 +1,14 @@
 //! `flapwing study`: run a whole table of the paper, each row warm-started from the
 //! optima before it, and write the table beside the paper's.
 
+use super::interrupt::{self, Interrupted};
 use super::optimize::{Optimized, Starts, optimize_case};
 use anyhow::{Context, Result, bail};
 use flapwing::case::Case;
 use flapwing::case::edit::carry_schedules;
 use flapwing::core::solver::Simulation;
 use flapwing::output;
+use flapwing::output::run_dir::RunDir;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -24,10 +26,13 @@ pub struct Args {
     /// Output folder (default: a fresh runs/<table>-study-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the folder --out names if it holds files (as simulate --force).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Run the table's rows ([`study`]); print each row's one-line summary.
-pub fn run(Args { table, max_iter, rows, out }: Args) -> Result<()> {
+pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
     let t = match table.as_str() {
         "table2" => 2,
         "table3" => 3,
@@ -37,8 +42,15 @@ pub fn run(Args { table, max_iter, rows, out }: Args) -> Result<()> {
         .split(',')
         .map(|r| r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {rows:?}: expected row numbers like 1,2,3")))
         .collect::<Result<_>>()?;
-    let dir = out.unwrap_or_else(|| output::fresh_run_dir(Path::new(&table), "-study"));
-    let done = study(t, max_iter, &rows, &dir)?;
+    if let Some(bad) = rows.iter().find(|r| !(1..=6).contains(*r)) {
+        bail!("--rows: row {bad} does not exist (1..=6)");
+    }
+    let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
+    interrupt::polled();
+    let done = study(t, max_iter, &rows, run.path(), run.target());
+    // A study that failed or was interrupted keeps the rows it finished.
+    let dir = run.commit()?;
+    let done = done?;
     for r in &done {
         println!(
             "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} plain simulations), {:.1} s",
@@ -54,6 +66,9 @@ pub fn run(Args { table, max_iter, rows, out }: Args) -> Result<()> {
         );
     }
     println!("-> {}/table.md", dir.display());
+    if interrupt::interrupted() {
+        return Err(Interrupted(format!(": the rows so far are in {}", dir.join("table.md").display())).into());
+    }
     Ok(())
 }
 
@@ -104,12 +119,17 @@ pub struct StudyRow {
 /// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
 /// from its case with the schedules of the earlier optima carried in (the latest
 /// optimum of each mode; sinusoids sampled into spline knots). Writes
-/// `DIR/rowN/…`, then `DIR/table.csv` and `DIR/table.md`.
-pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec<StudyRow>> {
+/// `dir/rowN/…`, then `dir/table.csv` and `dir/table.md` (`dir` is the folder that
+/// will be `target`). An interrupt ends the row it is in (its best design so far
+/// kept) and the study with it.
+pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path) -> Result<Vec<StudyRow>> {
     let paper = paper_efficiency(table).with_context(|| format!("study table{table}: only table2 and table3 exist"))?;
     let mut done: Vec<StudyRow> = Vec::new();
     let mut optima: Vec<Case> = Vec::new();
     for &r in rows {
+        if interrupt::interrupted() {
+            break;
+        }
         if !(1..=6).contains(&r) {
             bail!("--rows: row {r} does not exist (1..=6)");
         }
@@ -121,16 +141,20 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             .with_context(|| format!("{}: not a shipped case", path.display()))?;
         let mut case = Case::from_toml_str(text, &path.display().to_string(), &[])?;
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
-        let row_dir = dir.join(format!("row{r}"));
+        let row = format!("row{r}");
+        let row_dir = dir.join(&row);
+        std::fs::create_dir_all(&row_dir).with_context(|| format!("{}: cannot create", target.join(&row).display()))?;
         let started = Instant::now();
-        let result = if r == 1 {
+        let result = if super::test_fault(&row) {
+            Err(anyhow::anyhow!("{}: failed on purpose (FLAPWING_TEST_FAULT={row})", target.join(&row).display()))
+        } else if r == 1 {
             simulated_row(r, &title, paper[0], &path, &case, started)
         } else {
             for o in &optima {
                 carry_schedules(o, &mut case);
             }
             eprintln!("{}: {}", path.display(), title);
-            optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir).map(|o| {
+            optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir, &target.join(&row)).map(|o| {
                 for w in &o.warnings {
                     eprintln!("row {r}: warning: {w}");
                 }
@@ -151,14 +175,14 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path) -> Result<Vec
             );
         }
         done.push(row);
-        write_table(table, &done, dir)?;
+        write_table(table, &done, dir, target)?;
     }
     let failed: Vec<String> = done.iter().filter(|r| r.error.is_some()).map(|r| r.row.to_string()).collect();
     if !failed.is_empty() {
         bail!(
             "study table{table}: row {} failed (see above); {} has every row, the failed marked so",
             failed.join(", "),
-            dir.join("table.md").display()
+            target.join("table.md").display()
         );
     }
     Ok(done)
@@ -230,8 +254,7 @@ fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow:
 }
 
 /// `table.csv` and `table.md`: the rows so far beside the paper's.
-fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+fn write_table(table: u8, rows: &[StudyRow], dir: &Path, target: &Path) -> Result<()> {
     let paper_base = paper_efficiency(table).map_or(f64::NAN, |p| p[0]);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
@@ -310,8 +333,8 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path) -> Result<()> {
         }
     }
     output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)
-        .with_context(|| format!("{}: cannot write", dir.join("table.csv").display()))?;
+        .with_context(|| format!("{}: cannot write", target.join("table.csv").display()))?;
     output::write_atomic(&dir.join("table.md"), md.as_bytes())
-        .with_context(|| format!("{}: cannot write", dir.join("table.md").display()))?;
+        .with_context(|| format!("{}: cannot write", target.join("table.md").display()))?;
     Ok(())
 }

@@ -45,6 +45,11 @@ pub struct RenderArgs {
     /// Output folder (default: a fresh runs/<case>-render-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the folder --out names if it holds files (as simulate --force).
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    budget: super::Budget,
     /// Frame size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720")]
     size: String,
@@ -88,7 +93,7 @@ mod with_gui {
     use super::{GuiArgs, RenderArgs};
     use anyhow::{Context, Result, bail};
     use flapwing::gui::app::Options;
-    use flapwing::output;
+    use flapwing::output::run_dir::RunDir;
     use flapwing::view::headless;
     use std::path::PathBuf;
     use std::time::Duration;
@@ -120,8 +125,16 @@ mod with_gui {
                  (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
                 path.display()
             );
-            let args =
-                RenderArgs { case: path, set: args.set, out: None, size: "1280x720".into(), every: 1, camera: None };
+            let args = RenderArgs {
+                case: path,
+                set: args.set,
+                out: None,
+                force: false,
+                budget: super::super::Budget::default(),
+                size: "1280x720".into(),
+                every: 1,
+                camera: None,
+            };
             return render(args);
         }
         flapwing::gui::app::run(loaded, &path.display().to_string(), options)
@@ -137,13 +150,12 @@ mod with_gui {
         if args.every == 0 {
             bail!("--every 0: must be at least 1");
         }
-        let dir = args.out.unwrap_or_else(|| output::fresh_run_dir(path, "-render"));
-        if dir.join("manifest.json").exists() {
-            bail!("{}: already holds a render (manifest.json); choose another --out", dir.display());
-        }
+        super::super::within_budget(path, &case.resolve()?, 0, args.budget)?;
+        let run = RunDir::new(args.out.as_deref(), path, "-render", args.force)?;
         let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let opts = headless::RenderOptions { size, every: args.every, camera, progress };
-        let m = headless::render(path, &case, &dir, &opts)?;
+        let m = headless::render(path, &case, run.path(), &opts)?;
+        let dir = run.commit()?;
         println!(
             "{}: {} frames {}x{} on {} (simulate {:.2} s, render {:.2} s = {:.1} frames/s) -> {}",
             path.display(),

@@ -23,6 +23,7 @@ macro_rules! default_without_bound {
 }
 
 pub mod biot_savart;
+pub mod estimate;
 pub mod geometry;
 pub mod kinematics;
 pub mod lattice;
@@ -32,6 +33,7 @@ pub mod modes;
 pub mod optimize;
 pub mod params;
 pub mod real;
+pub mod sanity;
 pub mod schedule;
 pub mod sensitivity;
 pub mod solver;

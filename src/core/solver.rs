@@ -53,6 +53,9 @@ pub enum SolveError {
         /// What went non-finite.
         what: &'static str,
     },
+    /// The run ended, but its means are physically impossible ([`crate::core::sanity`]).
+    #[error("the cycle means are physically impossible: {0}")]
+    Unphysical(String),
 }
 
 /// The wing at one step.

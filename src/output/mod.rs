@@ -1,23 +1,32 @@
 //! Files a user opens: `summary.json`, `history.csv`, VTK PolyData (`.vtp`), and the
 //! figures ([`plot`] draws them, [`figures`] makes the optimum's).
 //!
-//! Every file is written to a temporary name and renamed, and the summary is written
-//! last, so a folder with a `summary.json` is a complete run.
+//! A run's folder is a transaction ([`run_dir::RunDir`]): written privately, then moved
+//! into place whole. A single file is written to a unique temporary name and renamed
+//! ([`write_atomic`]).
 
 pub mod figures;
 pub mod plot;
+pub mod run_dir;
 
 use crate::core::solver::Scalar;
 use crate::core::solver::Simulation;
 use crate::core::vec3::Vec3;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Write `bytes` to `path` through a temporary file in the same folder.
+/// Write `bytes` to `path` through a temporary file of this process's own in the same
+/// folder, so a reader sees the old file or the new one, never part of one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = path.file_name().map_or_else(|| "file".into(), |s| s.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.{}-{n}.partial", std::process::id()));
+    let written = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// The history as CSV: one row per step.
@@ -80,16 +89,6 @@ pub fn lattice_vtp<T: Scalar>(corners: &[Vec3<T>], cols: usize, cells: &[(&str, 
     }
     let _ = writeln!(s, "</CellData>\n</Piece>\n</PolyData>\n</VTKFile>");
     s
-}
-
-/// A fresh folder `runs/<case stem><suffix>-<n>` that does not exist yet.
-pub fn fresh_run_dir(case: &Path, suffix: &str) -> PathBuf {
-    let stem = case.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
-    let base = Path::new("runs");
-    (1..)
-        .map(|n| base.join(format!("{stem}{suffix}-{n:03}")))
-        .find(|p| !p.exists())
-        .unwrap_or_else(|| base.join(format!("{stem}{suffix}")))
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.

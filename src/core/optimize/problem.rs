@@ -171,7 +171,10 @@ impl Problem {
             return Err(OptimizeError::NoVariables);
         }
         let rigid = Params { morphing: params.morphing.unmorphed(), ..params.clone() };
-        let baseline = Simulation::new(rigid).run()?;
+        let baseline = Simulation::new(rigid.clone()).run()?;
+        if let Some(w) = crate::core::sanity::judge(&baseline, &rigid).warnings.first() {
+            return Err(SolveError::Unphysical(format!("the baseline (unmorphed wing): {w}")).into());
+        }
         Ok(Self { params, variables, lower, upper, baseline, settings, design, slots })
     }
 
@@ -284,7 +287,9 @@ impl Problem {
 
     /// Simulate at `x` without gradients (one plain simulation).
     pub fn evaluate_value(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
-        let g = Gradients { variables: self.variables.clone(), ..values(&self.params_at(x))? };
+        let params = self.params_at(x);
+        let g = Gradients { variables: self.variables.clone(), ..values(&params)? };
+        physical(&params, &g)?;
         let violation = self.constraints(x, &g).iter().fold(0.0f64, |m, c| m.max(c.value));
         Ok(Evaluation { x: x.to_vec(), g, violation, gradient: false })
     }
@@ -293,7 +298,9 @@ impl Problem {
     /// variables: the design gradients through the chain rule of `a`, `b` → `A`, `φ`).
     pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
         let d = self.design_at(x);
-        let g = gradients(&self.params_at(x), Method::Direct)?;
+        let params = self.params_at(x);
+        let g = gradients(&params, Method::Direct)?;
+        physical(&params, &g)?;
         let chain = |grad: &[f64]| -> Vec<f64> {
             self.slots
                 .iter()
@@ -379,4 +386,16 @@ fn shown(v: f64) -> String {
 /// (a limit of zero), else 1.
 pub(super) fn magnitude(v: f64, fallback: f64) -> f64 {
     [v, fallback, 1.0].into_iter().map(f64::abs).find(|m| m.is_finite() && *m > 1e-12).unwrap_or(1.0)
+}
+
+/// A design point whose means are physically impossible (efficiency above 1, negative
+/// power, lift beyond a lifting surface's) is a failed evaluation, never an optimum.
+fn physical(params: &Params<f64>, g: &Gradients) -> Result<(), SolveError> {
+    let (cl, ct, cp) = (g.cl.value, g.ct.value, g.cp.value);
+    let m = Means { cl, ct, cp, cp_force: cp, cp_pressure: cp, efficiency: g.efficiency.value };
+    let verdict = crate::core::sanity::judge(&m, params);
+    match verdict.warnings.first() {
+        None => Ok(()),
+        Some(w) => Err(SolveError::Unphysical(w.clone())),
+    }
 }

@@ -2,7 +2,7 @@
 //! window stays responsive.
 
 use super::App;
-use crate::output;
+use crate::output::run_dir::{RunDir, RunDirError};
 use crate::view::headless::frame_png;
 use crate::view::render::Target;
 use crate::view::scene::{Frame, Mesh};
@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 /// The PNG export of the last cycle, one frame per UI frame.
 pub(super) struct Export {
-    pub(super) dir: PathBuf,
+    /// The frames' folder, moved into place once the last frame is written.
+    pub(super) run: Option<RunDir>,
     pub(super) frames: Vec<Arc<Frame>>,
     pub(super) next: usize,
     pub(super) target: Option<Target>,
@@ -33,12 +34,25 @@ impl App {
             self.st.error = Some("nothing to export yet: no step has been computed".into());
             return;
         };
-        if let Err(e) = std::fs::create_dir_all(&dir) {
-            self.st.error = Some(format!("{}: cannot create: {e}", dir.display()));
-            return;
-        }
-        self.st.status = format!("exporting {} frames to {}", frames.len(), dir.display());
-        self.export = Some(Export { dir, frames, next: 0, target: None });
+        // A folder that holds files (an earlier export) is kept: the frames go to the
+        // first free DIR-NNN beside it.
+        let run = match RunDir::at(&dir, false) {
+            Err(RunDirError::Occupied { .. }) => {
+                let parent = dir.parent().map_or_else(|| PathBuf::from("."), PathBuf::from);
+                let name = dir.file_name().map_or_else(|| PathBuf::from("frames"), PathBuf::from);
+                RunDir::fresh(&parent, &name.with_extension(""), "")
+            }
+            other => other,
+        };
+        let run = match run {
+            Ok(run) => run,
+            Err(e) => {
+                self.st.error = Some(format!("export: {e}"));
+                return;
+            }
+        };
+        self.st.status = format!("exporting {} frames to {}", frames.len(), run.target().display());
+        self.export = Some(Export { run: Some(run), frames, next: 0, target: None });
     }
 
     pub(super) fn export_one(&mut self) {
@@ -46,8 +60,13 @@ impl App {
             self.export = None;
             return;
         };
-        let Some(frame) = ex.frames.get(ex.next) else {
-            self.st.status = format!("exported {} frames to {}", ex.frames.len(), ex.dir.display());
+        let (Some(frame), Some(run)) = (ex.frames.get(ex.next), ex.run.as_ref()) else {
+            let count = ex.frames.len();
+            match ex.run.take().map(RunDir::commit) {
+                Some(Ok(dir)) => self.st.status = format!("exported {count} frames to {}", dir.display()),
+                Some(Err(e)) => self.st.error = Some(format!("export: {e}")),
+                None => {}
+            }
             self.export = None;
             self.drawn = None;
             return;
@@ -57,11 +76,11 @@ impl App {
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("export") });
         gpu.renderer.render(&gpu.queue, &mut enc, target, &cam);
         gpu.queue.submit([enc.finish()]);
-        let path = ex.dir.join(format!("frame_{:05}.png", ex.next));
-        let written =
-            target.read_rgba(&gpu.device, &gpu.queue).and_then(|img| frame_png(img, frame, self.scales)).and_then(
-                |png| output::write_atomic(&path, &png).with_context(|| format!("{}: cannot write", path.display())),
-            );
+        let name = format!("frame_{:05}.png", ex.next);
+        let written = target
+            .read_rgba(&gpu.device, &gpu.queue)
+            .and_then(|img| frame_png(img, frame, self.scales))
+            .and_then(|png| run.write(&name, &png).context("cannot write"));
         if let Err(e) = written {
             self.st.error = Some(format!("export stopped: {e:#}"));
             self.export = None;

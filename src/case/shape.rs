@@ -1,0 +1,114 @@
+//! The shape of a case file: a section given as something other than a table is an
+//! error naming its key (serde would read `wing = [3]` as the fields in order), and
+//! serde's messages in words a user reads.
+
+use super::{Case, CaseError};
+
+/// Every key that is a table in a complete case (the defaults written out) must be a
+/// table in `input` too, at any depth.
+pub(super) fn check(input: &toml::Table, file: &str) -> Result<(), CaseError> {
+    static REFERENCE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    within(input, REFERENCE.get_or_init(reference), "", file)
+}
+
+/// A complete case as TOML: the minimal case with every default written out.
+fn reference() -> toml::Table {
+    const MIN: &str = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.1\n";
+    toml::from_str::<Case>(MIN).ok().and_then(|c| toml::Table::try_from(&c).ok()).unwrap_or_default()
+}
+
+fn within(input: &toml::Table, reference: &toml::Table, prefix: &str, file: &str) -> Result<(), CaseError> {
+    for (key, value) in input {
+        let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+        let Some(toml::Value::Table(expected)) = reference.get(key) else { continue };
+        match value {
+            toml::Value::Table(t) => within(t, expected, &path, file)?,
+            other => {
+                let keys: Vec<&str> = expected.keys().map(String::as_str).collect();
+                let keys = if keys.is_empty() { String::new() } else { format!(" of keys {}", keys.join(", ")) };
+                return Err(CaseError::invalid(
+                    file,
+                    &path,
+                    &format!("must be a table{keys} ([{path}] or {key} = {{ ... }}), not {}", kind(other)),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What a TOML value is, in words.
+fn kind(v: &toml::Value) -> &'static str {
+    match v {
+        toml::Value::String(_) => "a string",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Float(_) => "a number",
+        toml::Value::Boolean(_) => "a boolean",
+        toml::Value::Datetime(_) => "a date",
+        toml::Value::Array(_) => "an array",
+        toml::Value::Table(_) => "a table",
+    }
+}
+
+/// serde's message in a user's words: an untagged enum's "did not match any variant"
+/// as the list of what is accepted; one line.
+pub(super) fn plain(message: &str) -> String {
+    let m = message.trim().replace('\n', " ");
+    if m.contains("untagged enum CamberCode") {
+        "must be \"flat\" or a NACA 4-digit code such as \"8312\" or 8312".into()
+    } else if m.contains("untagged enum LimitCase") {
+        "must be \"baseline\", \"none\" or a number".into()
+    } else {
+        // Quoted input (`unknown field `…``) cut, so the list of what is accepted stays.
+        m.split('`')
+            .enumerate()
+            .map(|(i, part)| if i % 2 == 1 { cut(part, 40) } else { part.to_string() })
+            .collect::<Vec<_>>()
+            .join("`")
+    }
+}
+
+/// `s` cut to about `n` characters (with an ellipsis and the length when cut).
+pub(crate) fn cut(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(n).collect();
+    format!("{head}… ({} characters)", s.chars().count())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::Case;
+
+    const MIN: &str = "[wing]\naspect_ratio = 6\n[flight]\nreduced_frequency = 0.1\n";
+
+    fn error(sets: &[&str]) -> String {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        Case::from_toml_str(MIN, "t.toml", &sets).expect_err("refused").to_string()
+    }
+
+    #[test]
+    fn a_section_as_an_array_is_refused_by_key() {
+        let e = error(&["wing=[3]"]);
+        assert!(e.contains("wing: must be a table") && e.contains("aspect_ratio"), "{e}");
+        assert!(error(&["mesh=[3,4]"]).contains("mesh: must be a table"));
+        assert!(error(&["morphing=[]"]).contains("morphing: must be a table"));
+        assert!(error(&["morphing.twist1=5"]).contains("morphing.twist1: must be a table"));
+    }
+
+    #[test]
+    fn untagged_enums_say_what_they_accept() {
+        let e = error(&["wing.camber=true"]);
+        assert!(e.contains("NACA 4-digit") && !e.contains("untagged"), "{e}");
+        let e = error(&["optimize.min_lift=true"]);
+        assert!(e.contains("\"baseline\", \"none\" or a number") && !e.contains("untagged"), "{e}");
+    }
+
+    #[test]
+    fn long_keys_are_cut() {
+        let key = format!("wing.{}", "x".repeat(100_000));
+        let e = error(&[&format!("{key}=1")]);
+        assert!(e.len() < 1000, "{} characters", e.len());
+    }
+}

@@ -1,0 +1,42 @@
+//! Ctrl-C and SIGTERM. A command that checks [`interrupted`] between its steps (it
+//! called [`polled`]) ends itself and keeps what it can; any other is ended by the
+//! handler at once, which first removes every results folder not yet committed. A
+//! second signal always ends the process at once.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+static POLLED: AtomicBool = AtomicBool::new(false);
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The exit code of an interrupted run (128 + SIGINT, as a shell reports it).
+pub const EXIT_CODE: i32 = 130;
+
+/// Install the handler (once, in `main`).
+pub fn install() {
+    let handled = ctrlc::set_handler(|| {
+        if POLLED.load(Ordering::SeqCst) && !INTERRUPTED.swap(true, Ordering::SeqCst) {
+            return;
+        }
+        let _no_commit = flapwing::output::run_dir::abandon_all();
+        eprintln!("interrupted: nothing was written");
+        std::process::exit(EXIT_CODE);
+    });
+    if let Err(e) = handled {
+        eprintln!("warning: no interrupt handler ({e}); Ctrl-C ends the run without cleaning up");
+    }
+}
+
+/// This command checks [`interrupted`] and ends itself.
+pub fn polled() {
+    POLLED.store(true, Ordering::SeqCst);
+}
+
+/// Whether Ctrl-C or SIGTERM came.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// The error of a run that was interrupted (main exits with [`EXIT_CODE`] on it).
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted{0}")]
+pub struct Interrupted(pub String);

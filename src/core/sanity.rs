@@ -1,0 +1,106 @@
+//! Whether a run's cycle means are physically possible, and if not, what in the case is
+//! the likely cause.
+//!
+//! Propulsive efficiency η = C_T / C_P (Eq 10) is defined only for a wing that makes
+//! thrust and takes power; above 1, with negative power, or with a mean lift beyond
+//! what a lifting surface in attached flow can make, the numbers are an artefact of a
+//! discretisation outside the range the method was validated on (the shipped cases:
+//! the paper's Sec. IV wing and the Theodorsen and Wagner checks), and the verdict says
+//! which sizes are outside it.
+
+use super::loads::Means;
+use super::params::Params;
+
+/// Mean lift beyond this is beyond a lifting surface in attached flow: thin-airfoil
+/// theory's 2π sin α is at most 2π, and a finite wing makes less.
+pub const LIFT_BOUND: f64 = 2.0 * std::f64::consts::PI;
+
+/// The range of one quantity the shipped, validated cases span (widened about twofold).
+#[derive(Clone, Copy, Debug)]
+struct Range {
+    what: &'static str,
+    low: f64,
+    high: f64,
+}
+
+/// Reduced frequency: the shipped cases run k = 0.1 to 0.75.
+const REDUCED_FREQUENCY: Range = Range { what: "reduced frequency k", low: 0.05, high: 1.5 };
+/// The wake's step U dt over a chordwise panel: 0.63 to 6.3 in the shipped cases.
+const WAKE_STEP: Range = Range { what: "wake step U dt over the chordwise panel length", low: 0.3, high: 12.0 };
+/// A panel's span over its chord: 1.5 to 80 in the shipped cases.
+const PANEL_SHAPE: Range = Range { what: "panel span over panel chord", low: 0.5, high: 160.0 };
+/// Aspect ratio: 6 to 200 in the shipped cases.
+const ASPECT_RATIO: Range = Range { what: "aspect ratio", low: 2.0, high: 400.0 };
+/// Root pitch (deg): 0 to 5 in the shipped cases.
+const ROOT_PITCH_DEG: Range = Range { what: "root pitch (deg)", low: -20.0, high: 20.0 };
+
+/// What a run's means are, judged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verdict {
+    /// η, or `None` where it is not defined.
+    pub efficiency: Option<f64>,
+    /// Why η is `None`.
+    pub no_efficiency: Option<String>,
+    /// What is physically impossible about the means, one sentence each, with the
+    /// likely cause.
+    pub warnings: Vec<String>,
+}
+
+impl Verdict {
+    /// Whether the means are possible (no warning): the optimizer keeps only such points.
+    pub fn is_physical(&self) -> bool {
+        self.warnings.is_empty()
+    }
+}
+
+/// Judge the cycle means of a run of `params`.
+pub fn judge(m: &Means<f64>, params: &Params<f64>) -> Verdict {
+    let mut warnings = Vec::new();
+    let mut impossible = |what: String| warnings.push(format!("{what}: {}", likely_cause(params)));
+    if m.efficiency.is_finite() && m.efficiency > 1.0 && m.ct > 0.0 && m.cp > 0.0 {
+        impossible(format!("efficiency {:.4} is above 1", m.efficiency));
+    }
+    if m.cp < -1e-9 {
+        impossible(format!("mean power coefficient C_P {:.4} is negative over the averaged periods", m.cp));
+    }
+    if m.cl.abs() > LIFT_BOUND {
+        impossible(format!("mean lift coefficient C_L {:.4} is beyond a lifting surface's 2 pi", m.cl));
+    }
+    let no_efficiency = if m.cp.abs() <= 1e-12 {
+        Some("no power is taken (C_P = 0: no flapping or morphing), so there is no efficiency".to_string())
+    } else if m.cp < 0.0 {
+        Some(format!("C_P {:.4} is negative, so efficiency C_T / C_P is not defined", m.cp))
+    } else if m.ct <= 0.0 {
+        Some(format!("C_T {:.4} is not positive (the wing makes drag), so there is no propulsive efficiency", m.ct))
+    } else if !m.efficiency.is_finite() {
+        Some("efficiency is not a number".to_string())
+    } else {
+        None
+    };
+    Verdict { efficiency: no_efficiency.is_none().then_some(m.efficiency), no_efficiency, warnings }
+}
+
+/// The case's sizes outside the validated range, as a clause ("likely cause: …").
+fn likely_cause(p: &Params<f64>) -> String {
+    let w = &p.wing;
+    let chord_panel = w.root_chord_m / p.mesh.chordwise as f64;
+    let span_panel = 0.5 * w.span_m / p.mesh.spanwise as f64;
+    let k = p.motion.omega_rad_s * w.root_chord_m / (2.0 * p.motion.speed_m_s);
+    let checks = [
+        (REDUCED_FREQUENCY, k),
+        (WAKE_STEP, p.motion.speed_m_s * p.dt_s() / chord_panel),
+        (PANEL_SHAPE, span_panel / chord_panel),
+        (ASPECT_RATIO, w.span_m * w.span_m / p.reference_area_m2()),
+        (ROOT_PITCH_DEG, p.motion.root_pitch_rad.to_degrees()),
+    ];
+    let out: Vec<String> = checks
+        .iter()
+        .filter(|(r, x)| !(r.low..=r.high).contains(x))
+        .map(|(r, x)| format!("{} {x:.3e} is outside the validated {}..{}", r.what, r.low, r.high))
+        .collect();
+    if out.is_empty() {
+        "every size is within the validated range; check the motion and morphing amplitudes".into()
+    } else {
+        format!("likely cause: {}", out.join("; "))
+    }
+}

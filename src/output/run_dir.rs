@@ -1,0 +1,399 @@
+//! A results folder as a transaction: a run writes into a private folder beside its
+//! target and moves it into place with one rename, so the target holds one whole run
+//! or nothing, whatever happens to the process.
+//!
+//! - [`RunDir::at`] (an `--out` folder) refuses a folder that already holds files
+//!   unless `force`; with `force`, [`RunDir::commit`] moves the old folder aside, the
+//!   new one in, then deletes what the old run wrote (its [`FILES`] list) and keeps
+//!   anything else the user had put there.
+//! - [`RunDir::fresh`] claims `runs/<case>-NNN` by creating it (the next number on a
+//!   clash), so parallel runs never share one.
+//! - The private folder is created before any work, which proves the target's parent
+//!   writable; a run that fails or is dropped removes it; [`abandon_all`] removes every
+//!   live one (the interrupt handler's last act).
+
+use std::io::ErrorKind;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The list of what a run wrote, one name a line, in every folder it commits.
+pub const FILES: &str = ".flapwing-files";
+
+/// Private folders of runs not yet committed (removed on an interrupt), and the lock
+/// that makes a commit and an interrupt exclude each other.
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Unique suffixes within this process (the process id makes them unique across).
+static NEXT: AtomicU64 = AtomicU64::new(0);
+
+/// Why a results folder cannot be prepared or committed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The target holds files of another run (or the user's) and `force` was not given.
+    #[error("{}: already holds files ({}); choose another --out or pass --force to replace it", .path.display(), .files)]
+    Occupied {
+        /// The target.
+        path: PathBuf,
+        /// A few of its entries.
+        files: String,
+    },
+    /// The target exists and is not a folder.
+    #[error("{}: exists and is not a folder", .0.display())]
+    NotAFolder(PathBuf),
+    /// Another run filled the target while this one ran; this run's results are kept
+    /// elsewhere.
+    #[error("{}: another run wrote it while this one ran; this run's results are in {}", .target.display(), .kept.display())]
+    Raced {
+        /// The target.
+        target: PathBuf,
+        /// Where this run's folder is.
+        kept: PathBuf,
+    },
+    /// A file-system operation failed.
+    #[error("{}: cannot {what}: {source}", .path.display())]
+    Io {
+        /// What was being done ("create", "write", "move into place").
+        what: &'static str,
+        /// The path it was done to.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+}
+
+fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> RunDirError + 'a {
+    move |source| RunDirError::Io { what, path: path.to_path_buf(), source }
+}
+
+/// A results folder being written: files go into [`RunDir::path`], a private folder
+/// beside [`RunDir::target`], until [`RunDir::commit`] moves it into place. Dropped
+/// without a commit, it removes what it wrote.
+#[derive(Debug)]
+pub struct RunDir {
+    target: PathBuf,
+    tmp: PathBuf,
+    force: bool,
+    /// `target` is an empty folder this run created to claim the name.
+    claimed: bool,
+    committed: bool,
+}
+
+impl RunDir {
+    /// `out` when given (see [`RunDir::at`]), else a fresh `runs/<case stem><suffix>-NNN`.
+    pub fn new(out: Option<&Path>, case: &Path, suffix: &str, force: bool) -> Result<Self, RunDirError> {
+        match out {
+            Some(out) => Self::at(out, force),
+            None => Self::fresh(Path::new("runs"), case, suffix),
+        }
+    }
+
+    /// A run into `target`: refused if `target` holds any file and `force` is false.
+    pub fn at(target: &Path, force: bool) -> Result<Self, RunDirError> {
+        match std::fs::read_dir(target) {
+            Ok(entries) if !force => {
+                let names: Vec<String> =
+                    entries.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+                if !names.is_empty() {
+                    let mut files: Vec<&str> = names.iter().map(String::as_str).take(3).collect();
+                    files.sort_unstable();
+                    let more = if names.len() > 3 { format!(", … {} in all", names.len()) } else { String::new() };
+                    return Err(RunDirError::Occupied {
+                        path: target.into(),
+                        files: format!("{}{more}", files.join(", ")),
+                    });
+                }
+            }
+            Ok(_) => {}
+            Err(e) if e.kind() == ErrorKind::NotFound => {}
+            Err(_) if target.exists() && !target.is_dir() => return Err(RunDirError::NotAFolder(target.into())),
+            Err(e) => return Err(io("read", target)(e)),
+        }
+        let tmp = private_beside(target)?;
+        Ok(Self { target: target.into(), tmp, force, claimed: false, committed: false })
+    }
+
+    /// A run into the first `base/<case stem><suffix>-NNN` (NNN from 001) that this
+    /// call creates: the name is claimed at once, so parallel runs get different ones.
+    pub fn fresh(base: &Path, case: &Path, suffix: &str) -> Result<Self, RunDirError> {
+        let stem = case.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        let target = claim(base, &format!("{stem}{suffix}"))?;
+        match private_beside(&target) {
+            Ok(tmp) => Ok(Self { target, tmp, force: false, claimed: true, committed: false }),
+            Err(e) => {
+                let _ = std::fs::remove_dir(&target);
+                Err(e)
+            }
+        }
+    }
+
+    /// Where the run's files are written until the commit.
+    pub fn path(&self) -> &Path {
+        &self.tmp
+    }
+
+    /// Where the run's folder will be.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Write `name` (a file name, no folder) into the run's folder.
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<(), RunDirError> {
+        let path = self.tmp.join(name);
+        std::fs::write(&path, bytes).map_err(|e| RunDirError::Io {
+            what: "write",
+            path: self.target.join(name),
+            source: e,
+        })
+    }
+
+    /// Move the run's folder into place: one rename, or with `force` over an existing
+    /// folder, a rename aside, a rename in, and the old run's files deleted (others
+    /// moved into the new folder). Returns the target.
+    pub fn commit(mut self) -> Result<PathBuf, RunDirError> {
+        let mut names: Vec<String> = std::fs::read_dir(&self.tmp)
+            .map_err(io("read", &self.tmp))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names.push(FILES.into());
+        std::fs::write(self.tmp.join(FILES), names.join("\n") + "\n").map_err(io("write", &self.target))?;
+        let live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+        let result = if self.force { self.swap_in() } else { self.move_in() };
+        self.committed = result.is_ok() || matches!(result, Err(RunDirError::Raced { .. }));
+        drop(live);
+        unregister(&self.tmp);
+        result.map(|()| self.target.clone())
+    }
+
+    /// No `force`: one rename, over nothing or over an empty folder (the claimed name).
+    fn move_in(&self) -> Result<(), RunDirError> {
+        match std::fs::rename(&self.tmp, &self.target) {
+            Ok(()) => Ok(()),
+            Err(e)
+                if self.target.is_dir()
+                    && matches!(e.kind(), ErrorKind::DirectoryNotEmpty | ErrorKind::AlreadyExists) =>
+            {
+                // Someone filled it meanwhile: keep this run beside it, never over it.
+                let name = self.target.file_name().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+                let kept = claim(&parent_of(&self.target), &name)?;
+                std::fs::rename(&self.tmp, &kept).map_err(io("move into place", &kept))?;
+                Err(RunDirError::Raced { target: self.target.clone(), kept })
+            }
+            Err(e) => Err(io("move into place", &self.target)(e)),
+        }
+    }
+
+    /// `force`: the old folder aside, the new one in (at every instant the target is one
+    /// whole run or absent), then the old run's files deleted.
+    fn swap_in(&self) -> Result<(), RunDirError> {
+        let mut asides = Vec::new();
+        for _ in 0..100 {
+            let aside = unique_beside(&self.target, "old");
+            match std::fs::rename(&self.target, &aside) {
+                Ok(()) => asides.push(aside),
+                Err(e) if e.kind() == ErrorKind::NotFound => {}
+                Err(e) => return Err(io("move aside", &self.target)(e)),
+            }
+            if let Some(ms) = std::env::var("FLAPWING_TEST_PAUSE_BETWEEN_RENAMES_MS").ok().and_then(|s| s.parse().ok())
+            {
+                std::thread::sleep(std::time::Duration::from_millis(ms));
+            }
+            match std::fs::rename(&self.tmp, &self.target) {
+                Ok(()) => break,
+                // Another forced run moved in between the two renames: move it aside too.
+                Err(e)
+                    if self.target.exists()
+                        && matches!(e.kind(), ErrorKind::DirectoryNotEmpty | ErrorKind::AlreadyExists) => {}
+                Err(e) => return Err(io("move into place", &self.target)(e)),
+            }
+        }
+        for aside in asides {
+            retire(&aside, &self.target);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for RunDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+            if self.claimed {
+                let _ = std::fs::remove_dir(&self.target);
+            }
+            unregister(&self.tmp);
+        }
+    }
+}
+
+/// Delete what the old run in `aside` wrote (its [`FILES`] list; without one, the
+/// files `new` now holds too), move the rest into `new`, and remove `aside` when that
+/// leaves it empty (else it stays, holding what could not be moved).
+fn retire(aside: &Path, new: &Path) {
+    let listed: Vec<String> =
+        std::fs::read_to_string(aside.join(FILES)).map(|t| t.lines().map(str::to_string).collect()).unwrap_or_default();
+    let Ok(entries) = std::fs::read_dir(aside) else { return };
+    for e in entries.filter_map(|e| e.ok()) {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let path = e.path();
+        let theirs = new.join(&name);
+        if listed.contains(&name) || (listed.is_empty() && theirs.exists()) {
+            let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+        } else if !theirs.exists() {
+            let _ = std::fs::rename(&path, &theirs);
+        }
+    }
+    let _ = std::fs::remove_dir(aside);
+}
+
+/// Create the first `base/<name>-NNN` (NNN from 001) that does not exist yet.
+fn claim(base: &Path, name: &str) -> Result<PathBuf, RunDirError> {
+    std::fs::create_dir_all(base).map_err(io("create", base))?;
+    for n in 1..=1_000_000 {
+        let target = base.join(format!("{name}-{n:03}"));
+        match std::fs::create_dir(&target) {
+            Ok(()) => return Ok(target),
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io("create", &target)(e)),
+        }
+    }
+    Err(io("create", base)(std::io::Error::other("a million folders of this name; clean some up")))
+}
+
+/// A new private folder beside `target` (created, so its parent is writable), registered
+/// as live.
+fn private_beside(target: &Path) -> Result<PathBuf, RunDirError> {
+    let parent = parent_of(target);
+    std::fs::create_dir_all(&parent).map_err(io("create", &parent))?;
+    loop {
+        let tmp = unique_beside(target, "tmp");
+        match std::fs::create_dir(&tmp) {
+            Ok(()) => {
+                LIVE.lock().unwrap_or_else(|e| e.into_inner()).push(tmp.clone());
+                return Ok(tmp);
+            }
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io("write beside", target)(e)),
+        }
+    }
+}
+
+/// `target`'s folder (`.` for a bare name).
+fn parent_of(target: &Path) -> PathBuf {
+    match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// `.<name>.<what>-<pid>-<n>` beside `target`: hidden, and unique to this process.
+fn unique_beside(target: &Path, what: &str) -> PathBuf {
+    let name = target.file_name().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    parent_of(target).join(format!(".{name}.{what}-{}-{n}", std::process::id()))
+}
+
+fn unregister(tmp: &Path) {
+    LIVE.lock().unwrap_or_else(|e| e.into_inner()).retain(|p| p != tmp);
+}
+
+/// Remove every run's private folder not yet committed, then hold the lock forever so
+/// that no commit can start: the interrupt handler calls this, then exits.
+pub fn abandon_all() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    let mut live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+    for tmp in live.drain(..) {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    live
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn files(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+            .unwrap_or_default();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_run_appears_whole_at_commit() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let target = root.path().join("out");
+        let run = RunDir::at(&target, false).expect("prepare");
+        run.write("a.txt", b"a").expect("write");
+        assert!(!target.exists(), "nothing at the target before the commit");
+        let done = run.commit().expect("commit");
+        assert_eq!(files(&done), [FILES, "a.txt"]);
+        assert_eq!(files(root.path()), ["out"], "no private folder left beside it");
+    }
+
+    #[test]
+    fn an_occupied_folder_is_refused_without_force() {
+        let root = tempfile::tempdir().expect("tempdir");
+        std::fs::write(root.path().join("mine.txt"), "x").expect("write");
+        let e = RunDir::at(root.path(), false).expect_err("occupied");
+        assert!(e.to_string().contains("mine.txt") && e.to_string().contains("--force"), "{e}");
+    }
+
+    #[test]
+    fn force_replaces_the_old_run_and_keeps_the_users_files() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let target = root.path().join("out");
+        let old = RunDir::at(&target, false).expect("prepare");
+        old.write("history.csv", b"old").expect("write");
+        old.write("summary.json", b"old").expect("write");
+        old.commit().expect("commit");
+        std::fs::write(target.join("notes.txt"), "mine").expect("write");
+        let new = RunDir::at(&target, true).expect("prepare");
+        new.write("summary.json", b"new").expect("write");
+        new.commit().expect("commit");
+        assert_eq!(files(&target), [FILES, "notes.txt", "summary.json"], "the old history.csv is gone");
+        assert_eq!(std::fs::read_to_string(target.join("summary.json")).expect("read"), "new");
+        assert_eq!(files(root.path()), ["out"], "the old folder is removed");
+    }
+
+    #[test]
+    fn a_dropped_run_leaves_nothing() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let run = RunDir::fresh(root.path(), Path::new("case.toml"), "").expect("prepare");
+        assert_eq!(run.target(), root.path().join("case-001"));
+        run.write("a.txt", b"a").expect("write");
+        drop(run);
+        assert!(files(root.path()).is_empty(), "{:?}", files(root.path()));
+    }
+
+    #[test]
+    fn fresh_names_are_claimed_in_turn() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let a = RunDir::fresh(root.path(), Path::new("c.toml"), "-x").expect("a");
+        let b = RunDir::fresh(root.path(), Path::new("c.toml"), "-x").expect("b");
+        assert_eq!(
+            (a.target().file_name(), b.target().file_name()),
+            (Some("c-x-001".as_ref()), Some("c-x-002".as_ref()))
+        );
+        b.commit().expect("commit b");
+        a.commit().expect("commit a");
+        assert_eq!(files(root.path()), ["c-x-001", "c-x-002"]);
+    }
+
+    #[test]
+    fn a_folder_filled_meanwhile_keeps_both_runs() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let target = root.path().join("out");
+        let first = RunDir::at(&target, false).expect("first");
+        let second = RunDir::at(&target, false).expect("second");
+        first.write("a", b"1").expect("write");
+        second.write("a", b"2").expect("write");
+        first.commit().expect("first commit");
+        let e = second.commit().expect_err("raced");
+        let RunDirError::Raced { kept, .. } = &e else { panic!("{e}") };
+        assert_eq!(std::fs::read_to_string(kept.join("a")).expect("read"), "2", "{e}");
+        assert_eq!(std::fs::read_to_string(target.join("a")).expect("read"), "1");
+    }
+}

@@ -115,3 +115,44 @@ fn a_solver_failure_is_shown_and_the_window_and_design_live_on() {
     h.state_mut().set_case(coarse());
     until(&mut h, "a good run after the failure", |a| state(a) == Some(RunState::Done));
 }
+
+/// The export writes the last cycle's frames into a folder that appears whole; a second
+/// export to the same folder keeps the first and goes to the next free `frames-NNN`.
+#[test]
+fn the_export_is_a_whole_folder_and_never_overwrites_one() {
+    if !common::has_adapter("the_export_is_a_whole_folder_and_never_overwrites_one") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let frames = dir.path().join("frames");
+    let mut h = harness();
+    until(&mut h, "the run to finish", |a| state(a) == Some(RunState::Done));
+    h.state_mut().ui_state_mut().export_dir = frames.display().to_string();
+    for (k, expected) in [frames.clone(), dir.path().join("frames-001")].into_iter().enumerate() {
+        // The button, then its shortcut (Ctrl+E).
+        if k == 0 {
+            h.get_by_label("Export last cycle as PNG").click();
+        } else {
+            h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::E);
+        }
+        until(&mut h, "the export to end", |a| {
+            a.ui_state().status.starts_with("exported") || a.ui_state().error.is_some()
+        });
+        let status = h.state().ui_state().status.clone();
+        assert_eq!(h.state().ui_state().error, None, "{status}");
+        assert!(status.ends_with(&expected.display().to_string()), "{status}");
+        h.state_mut().ui_state_mut().status.clear();
+        let files: Vec<String> = std::fs::read_dir(&expected)
+            .expect("the folder")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        // The case has 12 steps a period: one frame each.
+        assert_eq!(files.iter().filter(|f| f.ends_with(".png")).count(), 12, "{files:?}");
+    }
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .expect("read")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "no private folder left: {left:?}");
+}

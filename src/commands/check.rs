@@ -24,7 +24,7 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let p = case.resolve()?;
-    let e = within_budget(path, &p, 0, budget)?;
+    let (e, seconds) = within_budget(path, &p, 0, budget)?;
     flapwing::core::solver::Simulation::new(p.clone())
         .advance()
         .with_context(|| format!("{}: the first step cannot be computed", path.display()))?;
@@ -50,9 +50,10 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     )?;
     writeln!(
         out,
-        "# estimate: {} of memory, {:.2e} Biot-Savart evaluations",
+        "# estimate: {} of memory, {:.2e} Biot-Savart evaluations, {}",
         flapwing::core::estimate::bytes(e.memory_bytes),
-        e.pairs
+        e.pairs,
+        seconds.map_or_else(|| "seconds".into(), |s| format!("{} (calibrated)", flapwing::core::estimate::duration(s)))
     )?;
     writeln!(out, "# kernels: {}", flapwing::core::biot_savart::instruction_set())?;
     out.push_str(&case.to_toml_string());

@@ -59,18 +59,20 @@ const TIME_BUDGET_S: f64 = 12.0 * 3600.0;
 /// Below this many pair evaluations a run takes seconds: no calibration is needed.
 const CALIBRATE_ABOVE_PAIRS: f64 = 2e9;
 
-/// The estimate of one run of `params` (carrying `directions` tangents), refused with
-/// one line (the estimate and the switch) when it exceeds the budget; a note on stderr
-/// when it will take more than a minute.
+/// The estimate of one run of `params` (carrying `directions` tangents) and its
+/// seconds (`None` below [`CALIBRATE_ABOVE_PAIRS`], where it takes seconds), refused
+/// with one line (the estimate and the switch) when it exceeds the budget; a note on
+/// stderr when it will take more than a minute.
 pub fn within_budget(
     path: &Path,
     params: &flapwing::core::params::Params<f64>,
     directions: usize,
     budget: Budget,
-) -> Result<flapwing::core::estimate::Estimate> {
+) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
     use flapwing::core::estimate::{Estimate, Size, bytes, calibrate, duration};
     let e = Estimate::of(Size::of(params).with_directions(directions));
-    let seconds = if e.pairs > CALIBRATE_ABOVE_PAIRS { e.seconds(calibrate(params)) } else { 0.0 };
+    let calibrated = (e.pairs > CALIBRATE_ABOVE_PAIRS).then(|| e.seconds(calibrate(params)));
+    let seconds = calibrated.unwrap_or(0.0);
     // Elsewhere than Linux, a budget of 16 GB.
     let memory = machine_memory_bytes().unwrap_or(16e9);
     let what = format!(
@@ -79,7 +81,7 @@ pub fn within_budget(
         params.time.steps,
         e.wake_panels,
         bytes(e.memory_bytes),
-        duration(seconds)
+        calibrated.map_or_else(|| "seconds".into(), duration)
     );
     if !budget.allow_large {
         if e.memory_bytes > 0.75 * memory {
@@ -100,7 +102,7 @@ pub fn within_budget(
     if seconds > 60.0 {
         eprintln!("note: {}: {what}", path.display());
     }
-    Ok(e)
+    Ok((e, calibrated))
 }
 
 /// This machine's memory (Linux: `MemTotal` of /proc/meminfo); `None` elsewhere.

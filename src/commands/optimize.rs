@@ -79,10 +79,10 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     for w in &o.warnings {
         eprintln!("warning: {w}");
     }
+    let eta = if defined(o.ct, o.cp) { format!("{:.4}", o.efficiency) } else { "n/a".into() };
     println!(
-        "{}: eta {:.4} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",
+        "{}: eta {eta} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",
         path.display(),
-        o.efficiency,
         o.baseline[0],
         o.cl,
         o.ct,
@@ -286,7 +286,8 @@ pub fn optimize_case(
     let b = problem.baseline;
     let summary = serde_json::json!({
         "case": path.display().to_string(),
-        "efficiency": best.efficiency(), "CL": best.g.cl.value, "CT": best.g.ct.value, "CP": best.g.cp.value,
+        "efficiency": defined(best.g.ct.value, best.g.cp.value).then(|| best.efficiency()),
+        "CL": best.g.cl.value, "CT": best.g.ct.value, "CP": best.g.cp.value,
         "feasible": feasible, "max_violation": best.violation, "constraint_tolerance": CONSTRAINT_TOLERANCE,
         "iterations": outcome.iterations, "gradient_runs": outcome.gradients,
         "plain_simulations": outcome.simulations, "design_points": outcome.history.len(),
@@ -395,6 +396,12 @@ fn run_starts(problem: &Problem, x0: &[f64], name: &str, starts: Starts, max_ite
         runs.push((outcome, run_started.elapsed().as_secs_f64()));
     }
     runs
+}
+
+/// Whether efficiency C_T / C_P means one: thrust made, power taken (else
+/// `summary.json` has `null`; the optimizer's objective is the ratio all the same).
+fn defined(ct: f64, cp: f64) -> bool {
+    ct > 0.0 && cp > 0.0
 }
 
 /// How start `s` ended.

@@ -143,7 +143,6 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
         let row = format!("row{r}");
         let row_dir = dir.join(&row);
-        std::fs::create_dir_all(&row_dir).with_context(|| format!("{}: cannot create", target.join(&row).display()))?;
         let started = Instant::now();
         let result = if super::test_fault(&row) {
             Err(anyhow::anyhow!("{}: failed on purpose (FLAPWING_TEST_FAULT={row})", target.join(&row).display()))
@@ -154,13 +153,19 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
                 carry_schedules(o, &mut case);
             }
             eprintln!("{}: {}", path.display(), title);
-            optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir, &target.join(&row)).map(|o| {
-                for w in &o.warnings {
-                    eprintln!("row {r}: warning: {w}");
-                }
-                optima.push(o.optimum.clone());
-                optimized_row(r, &title, paper[r - 1], &o)
-            })
+            std::fs::create_dir_all(&row_dir)
+                .with_context(|| format!("{}: cannot create", target.join(&row).display()))
+                .and_then(|()| {
+                    optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir, &target.join(&row)).map(
+                        |o| {
+                            for w in &o.warnings {
+                                eprintln!("row {r}: warning: {w}");
+                            }
+                            optima.push(o.optimum.clone());
+                            optimized_row(r, &title, paper[r - 1], &o)
+                        },
+                    )
+                })
         };
         // A row that fails is marked so in the table, and the later rows still run
         // (from the optima there are); the study then ends with an error naming it.

@@ -99,22 +99,32 @@ impl Estimate {
     }
 }
 
-/// Seconds per Biot–Savart pair of this build on this machine, all costs of a step
-/// included: `params` at 6 x 10 panels for 40 steps with a free wake, timed, over its
-/// [`Estimate`] (some tens of milliseconds).
+/// Seconds per Biot–Savart pair of this build on this machine: `params` at 6 x 10
+/// panels with a free wake, timed between its steps 60 and 120, over the pairs those
+/// steps add (the marginal cost, which a long run's time is, free of the fixed costs of
+/// a short one; about half a second).
 pub fn calibrate(params: &Params<f64>) -> f64 {
+    const FROM: usize = 60;
+    const TO: usize = 120;
     let mut p = params.clone();
     p.mesh.chordwise = 6;
     p.mesh.spanwise = 10;
-    p.time.steps = 40.min(p.time.steps.max(1));
-    p.time.average_from = 1.min(p.time.steps);
+    p.time.steps = TO;
+    p.time.average_from = 1;
     p.wake.free = true;
     p.wake.free_rows = 0;
-    let started = std::time::Instant::now();
+    let pairs = |steps: usize| Estimate::of(Size { steps: steps as f64, ..Size::of(&p) }).pairs;
     let mut sim = super::solver::Simulation::new(p.clone());
-    let _ = sim.run();
-    let seconds = started.elapsed().as_secs_f64();
-    seconds / Estimate::of(Size::of(&p)).pairs.max(1.0)
+    let mut started = std::time::Instant::now();
+    while !sim.is_done() {
+        if sim.step() == FROM {
+            started = std::time::Instant::now();
+        }
+        if sim.advance().is_err() {
+            break;
+        }
+    }
+    started.elapsed().as_secs_f64() / (pairs(TO) - pairs(FROM)).max(1.0)
 }
 
 /// A byte count as a person reads it (`12.8 GB`).

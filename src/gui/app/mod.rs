@@ -136,6 +136,11 @@ impl App {
         &self.st
     }
 
+    /// The UI state, to change (as a user's typing would).
+    pub fn ui_state_mut(&mut self) -> &mut UiState {
+        &mut self.st
+    }
+
     /// Make `case` the design and run it, as loading a file does (the view is
     /// fitted again, the shown step follows the run, old errors and gradients go).
     pub fn set_case(&mut self, case: Case) {

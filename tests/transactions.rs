@@ -32,9 +32,12 @@ fn wait(mut child: Child, limit: Duration) -> Output {
     child.wait_with_output().expect("output")
 }
 
+/// Send `sig` (`-INT`) to `child` through the shell's own `kill` (a machine may lack
+/// procps' /bin/kill).
 fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill").args([sig, &child.id().to_string()]).status().expect("kill runs").success();
-    assert!(ok, "kill {sig}");
+    let script = format!("kill {sig} {}", child.id());
+    let ok = Command::new("sh").args(["-c", &script]).status().expect("sh runs").success();
+    assert!(ok, "{script}");
 }
 
 fn entries(dir: &Path) -> Vec<String> {

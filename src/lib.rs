@@ -11,6 +11,7 @@
 //!   `method.md`, `paper-results.md`, `performance.md` and `design.md` (the layers,
 //!   the threading, the data flow and the error policy).
 
+pub mod budget;
 pub mod case;
 pub mod cases;
 pub mod core;

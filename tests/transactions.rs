@@ -210,13 +210,37 @@ fn an_interrupted_optimization_keeps_its_best_design() {
 }
 
 #[test]
+fn an_interrupted_study_keeps_its_rows_and_marks_the_interrupted_one() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // Row 1 is one simulation (a fraction of a second); row 2's optimization takes
+    // seconds, so the signal comes during it.
+    let child = command(&["study", "table3", "--rows", "1,2,3", "--out", "st"], dir.path()).spawn().expect("spawn");
+    std::thread::sleep(Duration::from_secs(2));
+    signal(&child, "-INT");
+    let o = wait(child, Duration::from_secs(300));
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    let st = dir.path().join("st");
+    let md = std::fs::read_to_string(st.join("table.md")).expect("table.md");
+    assert!(md.contains("Row 2 was interrupted"), "{md}");
+    assert_eq!(json(&st.join("row2/summary.json"))["status"], "interrupted");
+    assert!(!st.join("row3").exists(), "no row after the interrupted one runs");
+    assert_eq!(entries(&st), [".flapwing-files", "row2", "table.csv", "table.md"]);
+}
+
+#[test]
 fn oversized_cases_are_refused_with_an_estimate() {
     let dir = tempfile::tempdir().expect("temp dir");
-    for set in [
-        vec!["time.periods=1e300"],
-        vec!["mesh.chordwise=200", "mesh.spanwise=200"],
-        vec!["mesh.chordwise=9223372036854775807"],
-    ] {
+    // 200 x 200 panels need about 25.6 GB (a 40000² matrix and its LU), refused where
+    // that is above 75 % of the memory; a larger machine would run it (for most of an
+    // hour), so there it is left out.
+    let memory = flapwing::budget::machine_memory_bytes().unwrap_or(16e9);
+    let mut cases = vec![vec!["time.periods=1e300"], vec!["mesh.chordwise=9223372036854775807"]];
+    if 0.75 * memory < 25e9 {
+        cases.push(vec!["mesh.chordwise=200", "mesh.spanwise=200"]);
+    } else {
+        eprintln!("note: 200 x 200 panels fit this machine's memory; that case is left out");
+    }
+    for set in cases {
         for command_name in ["simulate", "check"] {
             let mut args = vec![command_name, "paper-k0.75"];
             for s in &set {
@@ -230,9 +254,12 @@ fn oversized_cases_are_refused_with_an_estimate() {
         }
     }
     assert!(!dir.path().join("runs").exists(), "nothing written");
-    // 200 x 200 is refused for this machine's memory; --allow-large would run it.
-    let o =
-        flapwing(&["simulate", "paper-k0.75", "--set", "mesh.chordwise=200", "--set", "mesh.spanwise=200"], dir.path());
+    // Too large for any machine (a 1000 x 1000 mesh's matrix is 8 TB): the way on is named.
+    let o = flapwing(
+        &["simulate", "paper-k0.75", "--set", "mesh.chordwise=1000", "--set", "mesh.spanwise=1000"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("--allow-large"), "{}", stderr(&o));
 }
 

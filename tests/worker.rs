@@ -100,9 +100,9 @@ fn a_failing_design_reports_and_the_worker_lives_on() {
 #[test]
 fn dropping_the_handle_joins_the_thread_mid_run() {
     let mut case = coarse(0.5);
-    // 12 000 steps of free wake: hours to finish, so a Drop that waited for the run
-    // to end would fail the bound below.
-    case.time.periods = 1000.0;
+    // 1800 steps of free wake: minutes to finish (and within the window's 12-hour
+    // budget), so a Drop that waited for the run to end would fail the bound below.
+    case.time.periods = 150.0;
     let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
     worker.wait_for(LONG, |s| s.step() >= 3).expect("running");
     let t = std::time::Instant::now();
@@ -220,4 +220,22 @@ fn dropping_the_handle_mid_optimization_stops_it_and_joins() {
     drop(worker);
     // 200 simulations would take minutes; the stop takes effect after the current one.
     assert!(t.elapsed() < Duration::from_secs(30), "joined after {:?}", t.elapsed());
+}
+
+/// A design too large for any machine (1000 x 1000 panels: its matrix alone is 8 TB)
+/// is refused with the estimate before anything is allocated, and
+/// the worker runs the next design.
+#[test]
+fn a_design_too_large_for_the_machine_is_refused_with_its_estimate() {
+    let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");
+    worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+    let mut big = coarse(0.5);
+    big.mesh.chordwise = 1000;
+    big.mesh.spanwise = 1000;
+    worker.send(Command::SetCase(Box::new(big))).expect("send");
+    let failed = worker.wait_for(LONG, |s| s.state == RunState::Failed).expect("failed");
+    let e = failed.error.as_ref().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("too large for this machine") && e.contains("of memory"), "{e}");
+    worker.send(Command::SetCase(Box::new(coarse(0.4)))).expect("send");
+    worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation == 3).expect("alive");
 }

@@ -19,8 +19,14 @@ impl Case {
             "optimize.bend1_bound_chords",
             "optimize.bend2_bound_chords",
         ];
+        // A twist beyond 90° turns a section backwards. (A bend bound beyond the
+        // semispan is left to the morphing check of each design point: the default
+        // bounds exceed a short wing's semispan.)
         for (k, b) in keys.iter().zip(bounds) {
             v.positive(k, b)?;
+            if k.ends_with("_deg") && b > 90.0 {
+                return Err(v.err(k, &format!("must be at most 90 deg, got {b:?}")));
+            }
         }
         let limit = |key: &str, l: &LimitCase| match l {
             LimitCase::Value(x) if x.is_finite() => Ok(Limit::AtLeast(*x)),
@@ -292,7 +298,7 @@ impl Validator<'_> {
     }
     fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
         self.finite(key, x)?;
-        if x > 0.0 { Ok(()) } else { Err(self.err(key, &format!("must be positive, got {x}"))) }
+        if x > 0.0 { Ok(()) } else { Err(self.err(key, &format!("must be positive, got {x:?}"))) }
     }
     fn count(&self, key: &str, n: usize, min: usize) -> Result<(), CaseError> {
         if n >= min { Ok(()) } else { Err(self.err(key, &format!("must be at least {min}, got {n}"))) }

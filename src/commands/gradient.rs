@@ -102,7 +102,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     }
     run.write("gradient.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
     let file = run.commit()?.join("gradient.json");
-    println!(
+    say!(
         "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
         path.display(),
         keep.len(),
@@ -111,7 +111,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         g.efficiency.gradient[keep[0]],
         seconds,
         file.display()
-    );
+    )?;
     Ok(())
 }
 

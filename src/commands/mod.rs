@@ -1,6 +1,14 @@
 //! The subcommands, one module each: its arguments (clap) and its work. This is the
 //! binary's side: errors are `anyhow`, printed as one line by `main`.
 
+/// `println!` through [`print`]: a line on stdout, `Ok` when the reader has gone
+/// (`flapwing simulate CASE | head -c 10`), an error on any other failure.
+macro_rules! say {
+    ($($t:tt)*) => {
+        $crate::commands::print(&format!("{}\n", format_args!($($t)*)))
+    };
+}
+
 pub mod check;
 pub mod gradient;
 pub mod interrupt;
@@ -53,62 +61,20 @@ pub struct Budget {
     pub allow_large: bool,
 }
 
-/// The most one run may be estimated to take without `--allow-large`.
-const TIME_BUDGET_S: f64 = 12.0 * 3600.0;
-
-/// Below this many pair evaluations a run takes seconds: no calibration is needed.
-const CALIBRATE_ABOVE_PAIRS: f64 = 2e9;
-
 /// The estimate of one run of `params` (carrying `directions` tangents) and its
-/// seconds (`None` below [`CALIBRATE_ABOVE_PAIRS`], where it takes seconds), refused
-/// with one line (the estimate and the switch) when it exceeds the budget; a note on
-/// stderr when it will take more than a minute.
+/// seconds (`None` where it takes seconds), refused with one line (the estimate and
+/// the switch) when it exceeds the budget ([`flapwing::budget`]); a note on stderr when
+/// it will take more than a minute.
 pub fn within_budget(
     path: &Path,
     params: &flapwing::core::params::Params<f64>,
     directions: usize,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    use flapwing::core::estimate::{Estimate, Size, bytes, calibrate, duration};
-    let e = Estimate::of(Size::of(params).with_directions(directions));
-    let calibrated = (e.pairs > CALIBRATE_ABOVE_PAIRS).then(|| e.seconds(calibrate(params)));
-    let seconds = calibrated.unwrap_or(0.0);
-    // Elsewhere than Linux, a budget of 16 GB.
-    let memory = machine_memory_bytes().unwrap_or(16e9);
-    let what = format!(
-        "{:.0} wing panels, {} steps, {:.0} wake panels at the end: about {} of memory and {}",
-        e.wing_panels,
-        params.time.steps,
-        e.wake_panels,
-        bytes(e.memory_bytes),
-        calibrated.map_or_else(|| "seconds".into(), duration)
-    );
-    if !budget.allow_large {
-        if e.memory_bytes > 0.75 * memory {
-            anyhow::bail!(
-                "{}: too large for this machine ({what}, against {} of memory); reduce mesh or time, or pass --allow-large",
-                path.display(),
-                bytes(memory)
-            );
-        }
-        if seconds > TIME_BUDGET_S {
-            anyhow::bail!(
-                "{}: too long a run ({what}, beyond the budget of {}); reduce mesh or time, or pass --allow-large",
-                path.display(),
-                duration(TIME_BUDGET_S)
-            );
-        }
+    let planned = flapwing::budget::plan(params, directions, 0.0, budget.allow_large)
+        .map_err(|e| anyhow::anyhow!("{}: {e}; reduce mesh or time, or pass --allow-large", path.display()))?;
+    if planned.seconds.is_some_and(|s| s > 60.0) {
+        eprintln!("note: {}: {}", path.display(), planned.summary);
     }
-    if seconds > 60.0 {
-        eprintln!("note: {}: {what}", path.display());
-    }
-    Ok((e, calibrated))
-}
-
-/// This machine's memory (Linux: `MemTotal` of /proc/meminfo); `None` elsewhere.
-fn machine_memory_bytes() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    Ok((planned.estimate, planned.seconds))
 }

@@ -62,7 +62,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     let dir = run.commit()?;
     if starts.count > 1 {
         for r in &o.starts {
-            println!(
+            say!(
                 "start {}: eta {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}){}",
                 r.start,
                 r.efficiency,
@@ -73,14 +73,14 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
                 r.seconds,
                 r.status,
                 if r.start == o.chosen_start { " <- kept" } else { "" }
-            );
+            )?;
         }
     }
     for w in &o.warnings {
         eprintln!("warning: {w}");
     }
     let eta = if defined(o.ct, o.cp) { format!("{:.4}", o.efficiency) } else { "n/a".into() };
-    println!(
+    say!(
         "{}: eta {eta} (baseline {:.4}), CL {:.4}, CT {:.4}, {} ({} iterations, {} gradient runs, {} plain simulations, {:.1} s, {}) -> {}",
         path.display(),
         o.baseline[0],
@@ -93,7 +93,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
         o.seconds,
         o.status,
         dir.display()
-    );
+    )?;
     if o.interrupted {
         return Err(Interrupted(format!(": the best design so far is {}", dir.join("optimum.toml").display())).into());
     }

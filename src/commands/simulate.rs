@@ -88,7 +88,7 @@ pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
         eprintln!("warning: {}: {w}", path.display());
     }
     let eta = verdict.efficiency.map_or_else(|| "n/a".into(), |e| format!("{e:.4}"));
-    println!(
+    say!(
         "{}: CL {:.4}  CT {:.4}  CP {:.4}  eta {eta}  ({} steps, {} wake panels, {:.3} s) -> {}",
         path.display(),
         means.cl,
@@ -98,6 +98,6 @@ pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
         wake.panels() * halves,
         seconds,
         dir.display()
-    );
+    )?;
     Ok(())
 }

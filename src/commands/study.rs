@@ -50,9 +50,13 @@ pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
     let done = study(t, max_iter, &rows, run.path(), run.target());
     // A study that failed or was interrupted keeps the rows it finished.
     let dir = run.commit()?;
-    let done = done?;
+    let interrupted = || Interrupted(format!(": the rows so far are in {}", dir.join("table.md").display())).into();
+    let done = match done {
+        Err(_) if interrupt::interrupted() => return Err(interrupted()),
+        done => done?,
+    };
     for r in &done {
-        println!(
+        say!(
             "row {}: eta {:.4} (baseline {:.4}; paper {:.3}) {} in {} iterations ({} gradient runs, {} plain simulations), {:.1} s",
             r.row,
             r.efficiency,
@@ -63,11 +67,11 @@ pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
             r.gradients,
             r.simulations,
             r.seconds
-        );
+        )?;
     }
-    println!("-> {}/table.md", dir.display());
+    say!("-> {}/table.md", dir.display())?;
     if interrupt::interrupted() {
-        return Err(Interrupted(format!(": the rows so far are in {}", dir.join("table.md").display())).into());
+        return Err(interrupted());
     }
     Ok(())
 }
@@ -114,6 +118,8 @@ pub struct StudyRow {
     pub seconds: f64,
     /// Why the row failed (its numbers are then NaN); `None` when it ran.
     pub error: Option<String>,
+    /// Ctrl-C or SIGTERM ended its optimization: its design is the best so far.
+    pub interrupted: bool,
 }
 
 /// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
@@ -213,6 +219,7 @@ fn simulated_row(r: usize, title: &str, paper: f64, path: &Path, case: &Case, st
         simulations: 1,
         seconds: started.elapsed().as_secs_f64(),
         error: None,
+        interrupted: false,
     })
 }
 
@@ -234,6 +241,7 @@ fn optimized_row(r: usize, title: &str, paper: f64, o: &Optimized) -> StudyRow {
         simulations: o.simulations,
         seconds: o.seconds,
         error: None,
+        interrupted: o.interrupted,
     }
 }
 
@@ -255,6 +263,7 @@ fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow:
         simulations: 0,
         seconds: started.elapsed().as_secs_f64(),
         error: Some(format!("{e:#}")),
+        interrupted: false,
     }
 }
 
@@ -335,6 +344,9 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path, target: &Path) -> Resul
     for r in rows {
         if let Some(e) = &r.error {
             md.push_str(&format!("\nRow {} failed: {e}\n", r.row));
+        }
+        if r.interrupted {
+            md.push_str(&format!("\nRow {} was interrupted: its design is the best so far, not an optimum.\n", r.row));
         }
     }
     output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)

@@ -156,7 +156,7 @@ mod with_gui {
         let opts = headless::RenderOptions { size, every: args.every, camera, progress };
         let m = headless::render(path, &case, run.path(), &opts)?;
         let dir = run.commit()?;
-        println!(
+        say!(
             "{}: {} frames {}x{} on {} (simulate {:.2} s, render {:.2} s = {:.1} frames/s) -> {}",
             path.display(),
             m.frames.len(),
@@ -167,7 +167,7 @@ mod with_gui {
             m.render_seconds,
             m.frames_per_second,
             dir.display()
-        );
+        )?;
         Ok(())
     }
 }

@@ -156,6 +156,9 @@ pub enum WorkerError {
     /// The optimum could not be made into a case.
     #[error("{0}")]
     Optimum(String),
+    /// The design's run would not fit this machine ([`crate::budget`]).
+    #[error("not run: {0}; reduce mesh or time")]
+    TooLarge(#[from] crate::budget::TooLarge),
     /// The solver panicked (a bug); the thread lives on.
     #[error("the solver stopped unexpectedly: {0}")]
     Panicked(String),
@@ -441,13 +444,16 @@ impl Solver {
         self.sim = None;
         self.started = Instant::now();
         let Some(case) = &self.case else { return };
-        match case.resolve() {
+        match case.resolve().map_err(WorkerError::from).and_then(|p| {
+            crate::budget::plan(&p, 0, frames_bytes(&p), false)?;
+            Ok(p)
+        }) {
             Ok(params) => {
                 let sim = Simulation::new(params);
                 self.record(&sim);
                 self.sim = Some(sim);
             }
-            Err(e) => self.fail(e.into()),
+            Err(e) => self.fail(e),
         }
         self.publish();
     }
@@ -456,9 +462,11 @@ impl Solver {
         let Some(case) = &self.case else { return };
         let t0 = Instant::now();
         match case.resolve().map_err(WorkerError::from).and_then(|p| {
-            if crate::core::sensitivity::design_variables(&p).is_empty() {
+            let variables = crate::core::sensitivity::design_variables(&p).len();
+            if variables == 0 {
                 return Err(WorkerError::NoDesignVariable);
             }
+            crate::budget::plan(&p, variables, 0.0, false)?;
             gradients(&p, Method::Direct).map_err(WorkerError::Gradient)
         }) {
             Ok(g) => {
@@ -477,19 +485,21 @@ impl Solver {
 
     fn optimize(&mut self, evaluations: u32) {
         let Some(case) = self.case.clone() else { return };
-        let problem = match case
-            .resolve()
-            .and_then(|p| Ok((p, case.optimize_settings()?)))
-            .map_err(WorkerError::from)
-            .and_then(|(p, settings)| Problem::with_settings(p, settings).map_err(WorkerError::from))
-        {
-            Ok(p) => p,
-            Err(error) => {
-                let _ = self.events.send(Event::JobEnded { job: Job::Optimize, error });
-                (self.wake)();
-                return;
-            }
-        };
+        let problem =
+            match case.resolve().and_then(|p| Ok((p, case.optimize_settings()?))).map_err(WorkerError::from).and_then(
+                |(p, settings)| {
+                    let variables = crate::core::sensitivity::design_variables(&p).len();
+                    crate::budget::plan(&p, variables, 0.0, false)?;
+                    Problem::with_settings(p, settings).map_err(WorkerError::from)
+                },
+            ) {
+                Ok(p) => p,
+                Err(error) => {
+                    let _ = self.events.send(Event::JobEnded { job: Job::Optimize, error });
+                    (self.wake)();
+                    return;
+                }
+            };
         let start: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
         for w in problem.start_warnings(&start) {
             let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
@@ -639,4 +649,12 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
 /// Whether the published state is stale (a Run/Pause changed it).
 fn published_state_is_stale(s: &Solver) -> bool {
     s.slot.lock().ok().and_then(|g| g.as_ref().map(|snap| snap.state != s.state())).unwrap_or(true)
+}
+
+/// The memory of the frames the window keeps of a run (one per step, each with the
+/// wake so far: about 16 bytes a node, both halves).
+fn frames_bytes(p: &crate::core::params::Params<f64>) -> f64 {
+    let (n, steps) = (p.mesh.spanwise as f64 + 1.0, p.time.steps as f64);
+    let wing = (p.mesh.chordwise as f64 + 1.0) * n;
+    2.0 * 16.0 * (wing * steps + n * steps * (steps + 1.0) / 2.0)
 }

@@ -90,6 +90,7 @@ impl RunDir {
 
     /// A run into `target`: refused if `target` holds any file and `force` is false.
     pub fn at(target: &Path, force: bool) -> Result<Self, RunDirError> {
+        recover(target);
         match std::fs::read_dir(target) {
             Ok(entries) if !force => {
                 let names: Vec<String> =
@@ -248,9 +249,59 @@ fn retire(aside: &Path, new: &Path) {
     let _ = std::fs::remove_dir(aside);
 }
 
-/// Create the first `base/<name>-NNN` (NNN from 001) that does not exist yet.
+/// Clean up after runs into `target` that were killed (their process is gone): remove
+/// their private folders, and put back an old run that a killed `--force` had moved
+/// aside (or, where the new run did arrive, retire the old one as the commit would
+/// have). Only where a process's liveness can be told (Linux, `/proc`).
+fn recover(target: &Path) {
+    let Some(name) = target.file_name().map(|s| s.to_string_lossy().into_owned()) else { return };
+    let Ok(entries) = std::fs::read_dir(parent_of(target)) else { return };
+    for e in entries.filter_map(|e| e.ok()) {
+        let entry = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = entry.strip_prefix(&format!(".{name}.")) else { continue };
+        let (what, pid) = match rest.split_once('-') {
+            Some((what, tail)) => (what, tail.split('-').next().and_then(|p| p.parse::<u32>().ok())),
+            None => continue,
+        };
+        if pid.is_none_or(|pid| !gone(pid)) {
+            continue;
+        }
+        match what {
+            "tmp" => {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+            "old" if !target.exists() => {
+                let _ = std::fs::rename(e.path(), target);
+            }
+            "old" => retire(&e.path(), target),
+            _ => {}
+        }
+    }
+}
+
+/// Whether process `pid` has ended (false where that cannot be told).
+fn gone(pid: u32) -> bool {
+    Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Create the first `base/<name>-NNN` (NNN from 001) that does not exist yet, after
+/// removing what killed runs left in `base` (their private folders and the empty
+/// folders they had claimed).
 fn claim(base: &Path, name: &str) -> Result<PathBuf, RunDirError> {
     std::fs::create_dir_all(base).map_err(io("create", base))?;
+    if let Ok(entries) = std::fs::read_dir(base) {
+        for e in entries.filter_map(|e| e.ok()) {
+            let entry = e.file_name().to_string_lossy().into_owned();
+            let stale = entry.strip_prefix('.').and_then(|r| r.rsplit_once(".tmp-")).and_then(|(claimed, tail)| {
+                let pid = tail.split('-').next()?.parse::<u32>().ok()?;
+                gone(pid).then(|| claimed.to_string())
+            });
+            if let Some(claimed) = stale {
+                let _ = std::fs::remove_dir_all(e.path());
+                let _ = std::fs::remove_dir(base.join(claimed));
+            }
+        }
+    }
     for n in 1..=1_000_000 {
         let target = base.join(format!("{name}-{n:03}"));
         match std::fs::create_dir(&target) {
@@ -380,6 +431,32 @@ mod tests {
         b.commit().expect("commit b");
         a.commit().expect("commit a");
         assert_eq!(files(root.path()), ["c-x-001", "c-x-002"]);
+    }
+
+    /// What a killed run left: its private folder is removed, and an old run a killed
+    /// `--force` had moved aside is put back.
+    #[test]
+    fn what_killed_runs_left_is_cleaned_up_and_an_old_run_put_back() {
+        if !Path::new("/proc/self").exists() {
+            return; // liveness cannot be told: nothing is cleaned
+        }
+        let root = tempfile::tempdir().expect("tempdir");
+        // Above Linux's largest pid (2^22): never a live process.
+        let dead = 4_194_399;
+        let target = root.path().join("out");
+        std::fs::create_dir(root.path().join(format!(".out.tmp-{dead}-0"))).expect("stale private folder");
+        let aside = root.path().join(format!(".out.old-{dead}-1"));
+        std::fs::create_dir(&aside).expect("aside");
+        std::fs::write(aside.join("summary.json"), "old").expect("write");
+        let e = RunDir::at(&target, false).expect_err("the old run is back, so the folder is occupied");
+        assert!(matches!(e, RunDirError::Occupied { .. }), "{e}");
+        assert_eq!(std::fs::read_to_string(target.join("summary.json")).expect("read"), "old");
+        assert_eq!(files(root.path()), ["out"], "nothing stale is left beside it");
+        // A fresh folder claimed by a killed run, and its private folder: both go.
+        std::fs::create_dir(root.path().join("c-001")).expect("claimed");
+        std::fs::create_dir(root.path().join(format!(".c-001.tmp-{dead}-2"))).expect("stale");
+        let run = RunDir::fresh(root.path(), Path::new("c.toml"), "").expect("fresh");
+        assert_eq!(run.target(), root.path().join("c-001"), "the number is free again");
     }
 
     #[test]

@@ -29,13 +29,20 @@ pub struct Planned {
     pub summary: String,
 }
 
-/// A run beyond the budget: the estimate and what is exceeded, in words.
+/// A run beyond the budget: the estimate and what is exceeded, in words, and whether
+/// `allow_large` would run it.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct TooLarge(pub String);
+#[error("{message}")]
+pub struct TooLarge {
+    /// The estimate and what it exceeds.
+    pub message: String,
+    /// Beyond the budget only (not beyond the whole memory): `allow_large` runs it.
+    pub overridable: bool,
+}
 
 /// Estimate one run of `params` carrying `directions` tangents, with `extra_bytes`
-/// kept besides it; an error when it exceeds the budget and `allow_large` is false.
+/// kept besides it; an error when it exceeds the budget and `allow_large` is false,
+/// and always when it exceeds the whole memory.
 pub fn plan(params: &Params<f64>, directions: usize, extra_bytes: f64, allow_large: bool) -> Result<Planned, TooLarge> {
     let estimate = Estimate::of(Size::of(params).with_directions(directions));
     let seconds = (estimate.pairs > CALIBRATE_ABOVE_PAIRS).then(|| estimate.seconds(calibrate(params)));
@@ -46,22 +53,25 @@ pub fn plan(params: &Params<f64>, directions: usize, extra_bytes: f64, allow_lar
         params.time.steps,
         estimate.wake_panels,
         bytes(memory_bytes),
-        seconds.map_or_else(|| "seconds".into(), duration)
+        seconds.map_or_else(|| "a few seconds".into(), duration)
     );
+    // Elsewhere than Linux, a machine of 16 GB.
+    let memory = machine_memory_bytes().unwrap_or(16e9);
+    if memory_bytes > memory {
+        // Not even `allow_large`: the allocation would fail and abort the process.
+        return Err(TooLarge {
+            message: format!("needs more memory than this machine has ({summary}, against {})", bytes(memory)),
+            overridable: false,
+        });
+    }
     if !allow_large {
-        // Elsewhere than Linux, a machine of 16 GB.
-        let memory = machine_memory_bytes().unwrap_or(16e9);
         if memory_bytes > MEMORY_SHARE * memory {
-            return Err(TooLarge(format!(
-                "too large for this machine ({summary}, against {} of memory)",
-                bytes(memory)
-            )));
+            let message = format!("too large for this machine ({summary}, against {} of memory)", bytes(memory));
+            return Err(TooLarge { message, overridable: true });
         }
         if seconds.is_some_and(|s| s > TIME_BUDGET_S) {
-            return Err(TooLarge(format!(
-                "too long a run ({summary}, beyond the budget of {})",
-                duration(TIME_BUDGET_S)
-            )));
+            let message = format!("too long a run ({summary}, beyond the budget of {})", duration(TIME_BUDGET_S));
+            return Err(TooLarge { message, overridable: true });
         }
     }
     Ok(Planned { estimate, memory_bytes, seconds, summary })

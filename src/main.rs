@@ -1,6 +1,7 @@
 //! The `flapwing` command line: parse, dispatch, map errors to one line and an exit code.
 //! Each subcommand is a module of [`commands`] with its arguments and its work.
 
+#[macro_use]
 mod commands;
 
 use clap::{Parser, Subcommand};
@@ -53,7 +54,7 @@ fn main() {
         Some(Command::Render(args)) => window::render(args),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        tell!("error: {e:#}");
         let interrupted = e.downcast_ref::<commands::interrupt::Interrupted>().is_some();
         std::process::exit(if interrupted { commands::interrupt::EXIT_CODE } else { 1 });
     }
@@ -66,9 +67,17 @@ fn exit_on_argument_error(e: clap::Error) -> ! {
     if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
         e.exit();
     }
+    // clap's message up to its usage, on one line ("the following required arguments
+    // were not provided: --out <OUT>").
     let text = e.render().to_string();
-    let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("error: invalid arguments");
-    let first = first.strip_prefix("error: ").unwrap_or(first);
-    eprintln!("error: {first} (flapwing help lists the commands, flapwing help COMMAND the arguments)");
+    let said: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let said = said.join(" ");
+    let said = said.strip_prefix("error: ").unwrap_or(&said);
+    tell!("error: {said} (flapwing help lists the commands, flapwing help COMMAND the arguments)");
     std::process::exit(1);
 }

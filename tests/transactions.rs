@@ -254,13 +254,18 @@ fn oversized_cases_are_refused_with_an_estimate() {
         }
     }
     assert!(!dir.path().join("runs").exists(), "nothing written");
-    // Too large for any machine (a 1000 x 1000 mesh's matrix is 8 TB): the way on is named.
-    let o = flapwing(
-        &["simulate", "paper-k0.75", "--set", "mesh.chordwise=1000", "--set", "mesh.spanwise=1000"],
-        dir.path(),
-    );
+    // Beyond the 12-hour budget (20000 steps of free wake: weeks), small in memory:
+    // refused, and --allow-large is the way on.
+    let o = flapwing(&["simulate", "paper-k0.75", "--set", "time.periods=500"], dir.path());
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--allow-large"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("too long a run") && stderr(&o).contains("--allow-large"), "{}", stderr(&o));
+    // Beyond any machine's memory (a 1000 x 1000 mesh's matrix is 8 TB): refused even
+    // with --allow-large (the allocation would abort the process).
+    let big =
+        ["simulate", "paper-k0.75", "--set", "mesh.chordwise=1000", "--set", "mesh.spanwise=1000", "--allow-large"];
+    let o = flapwing(&big, dir.path());
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("needs more memory than this machine has"), "{}", stderr(&o));
 }
 
 #[test]

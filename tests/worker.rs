@@ -235,7 +235,7 @@ fn a_design_too_large_for_the_machine_is_refused_with_its_estimate() {
     worker.send(Command::SetCase(Box::new(big))).expect("send");
     let failed = worker.wait_for(LONG, |s| s.state == RunState::Failed).expect("failed");
     let e = failed.error.as_ref().map(|e| e.to_string()).unwrap_or_default();
-    assert!(e.contains("too large for this machine") && e.contains("of memory"), "{e}");
+    assert!(e.contains("needs more memory than this machine has") && e.contains("TB of memory"), "{e}");
     worker.send(Command::SetCase(Box::new(coarse(0.4)))).expect("send");
     worker.wait_for(LONG, |s| s.state == RunState::Done && s.generation == 3).expect("alive");
 }

@@ -35,7 +35,12 @@ fn parse_value(raw: &str) -> Option<toml::Value> {
     let parsed: Result<toml::Table, _> = toml::from_str(&format!("v = {raw}"));
     match parsed {
         Ok(mut t) => t.remove("v"),
-        Err(_) if !raw.is_empty() && raw.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') => {
+        // A bare word is a string (`--set loads.power=force`); what starts like a number
+        // and is not one TOML can hold (`18446744073709551615`, `1e400`) is an error.
+        Err(_)
+            if raw.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && raw.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') =>
+        {
             Some(toml::Value::String(raw.to_string()))
         }
         Err(_) => None,

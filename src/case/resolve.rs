@@ -269,8 +269,9 @@ impl Case {
         Err(v.err(
             key,
             &format!(
-                "{n:.3e} {unit}, more than the {max:.0e} a run may have: it would need {} of memory and {:.1e} \
+                "{} {unit}, more than the {max:.0} a run may have: it would need {} of memory and {:.1e} \
                  Biot-Savart evaluations ({} at 1e9 a second)",
+                if n < 1e15 { format!("{n:.0}") } else { format!("{n:.3e}") },
                 bytes(e.memory_bytes),
                 e.pairs,
                 duration(e.pairs * 1e-9)

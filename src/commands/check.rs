@@ -53,7 +53,10 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
         "# estimate: {} of memory, {:.2e} Biot-Savart evaluations, {}",
         flapwing::core::estimate::bytes(e.memory_bytes),
         e.pairs,
-        seconds.map_or_else(|| "seconds".into(), |s| format!("{} (calibrated)", flapwing::core::estimate::duration(s)))
+        seconds.map_or_else(
+            || "a few seconds".into(),
+            |s| format!("{} (calibrated)", flapwing::core::estimate::duration(s))
+        )
     )?;
     writeln!(out, "# kernels: {}", flapwing::core::biot_savart::instruction_set())?;
     out.push_str(&case.to_toml_string());

@@ -38,7 +38,7 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace the folder --out names if it holds files (as simulate --force).
-    #[arg(long)]
+    #[arg(long, requires = "out")]
     force: bool,
     #[command(flatten)]
     budget: Budget,
@@ -77,6 +77,12 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     let seconds = started.elapsed().as_secs_f64();
     let keep: Vec<usize> =
         (0..g.variables.len()).filter(|&k| only.is_empty() || only.contains(&g.variables[k].name)).collect();
+    // The means judged as simulate judges them: η (and its gradient) only where it is
+    // defined, a warning for what is physically impossible.
+    let (cl, ct, cp) = (g.cl.value, g.ct.value, g.cp.value);
+    let means =
+        flapwing::core::loads::Means { cl, ct, cp, cp_force: cp, cp_pressure: cp, efficiency: g.efficiency.value };
+    let verdict = flapwing::core::sanity::judge(&means, &params);
     let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     let func = |f: &Function| serde_json::json!({ "value": f.value, "gradient": pick(&f.gradient) });
     let ks: Vec<_> =
@@ -93,8 +99,11 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         "design_variables": keep.iter().map(|&k| g.variables[k].name.clone()).collect::<Vec<_>>(),
         "values": keep.iter().map(|&k| g.variables[k].value).collect::<Vec<_>>(),
         "functions": {
-            "CL": func(&g.cl), "CT": func(&g.ct), "CP": func(&g.cp), "efficiency": func(&g.efficiency), "KS": ks,
+            "CL": func(&g.cl), "CT": func(&g.ct), "CP": func(&g.cp),
+            "efficiency": verdict.efficiency.map(|_| func(&g.efficiency)), "KS": ks,
         },
+        "no_efficiency": verdict.no_efficiency,
+        "warnings": verdict.warnings,
         "seconds": seconds,
     });
     if modal {
@@ -102,6 +111,9 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     }
     run.write("gradient.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
     let file = run.commit()?.join("gradient.json");
+    for w in &verdict.warnings {
+        tell!("warning: {}: {w}", path.display());
+    }
     say!(
         "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
         path.display(),

@@ -18,11 +18,11 @@ pub fn install() {
             return;
         }
         let _no_commit = flapwing::output::run_dir::abandon_all();
-        eprintln!("interrupted: nothing was written");
+        tell!("error: interrupted: nothing was written");
         std::process::exit(EXIT_CODE);
     });
     if let Err(e) = handled {
-        eprintln!("warning: no interrupt handler ({e}); Ctrl-C ends the run without cleaning up");
+        tell!("warning: no interrupt handler ({e}); Ctrl-C ends the run without cleaning up");
     }
 }
 

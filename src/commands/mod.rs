@@ -1,6 +1,15 @@
 //! The subcommands, one module each: its arguments (clap) and its work. This is the
 //! binary's side: errors are `anyhow`, printed as one line by `main`.
 
+/// `eprintln!` that never panics: a line on stderr, lost if stderr cannot be written.
+macro_rules! tell {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        // A stderr that cannot be written (`2>/dev/full`) loses the line, not the run.
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 /// `println!` through [`print`]: a line on stdout, `Ok` when the reader has gone
 /// (`flapwing simulate CASE | head -c 10`), an error on any other failure.
 macro_rules! say {
@@ -71,10 +80,12 @@ pub fn within_budget(
     directions: usize,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    let planned = flapwing::budget::plan(params, directions, 0.0, budget.allow_large)
-        .map_err(|e| anyhow::anyhow!("{}: {e}; reduce mesh or time, or pass --allow-large", path.display()))?;
+    let planned = flapwing::budget::plan(params, directions, 0.0, budget.allow_large).map_err(|e| {
+        let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
+        anyhow::anyhow!("{}: {e}; {way}", path.display())
+    })?;
     if planned.seconds.is_some_and(|s| s > 60.0) {
-        eprintln!("note: {}: {}", path.display(), planned.summary);
+        tell!("note: {}: {}", path.display(), planned.summary);
     }
     Ok((planned.estimate, planned.seconds))
 }

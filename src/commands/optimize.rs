@@ -39,7 +39,7 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace the folder --out names if it holds files (as simulate --force).
-    #[arg(long)]
+    #[arg(long, requires = "out")]
     force: bool,
     #[command(flatten)]
     budget: Budget,
@@ -52,7 +52,12 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     let starts = Starts { count: starts, seed };
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
-    let warm = warm_start.map(|w| Case::load(&w, &[])).transpose()?;
+    let warm = warm_start.as_deref().map(|w| Case::load(w, &[])).transpose()?;
+    if let (Some(w), Some(file)) = (&warm, &warm_start)
+        && flapwing::core::sensitivity::design_variables(&w.resolve()?).is_empty()
+    {
+        bail!("--warm-start {}: it has no design variable (no morphing mode has a schedule)", file.display());
+    }
     let params = case.resolve()?;
     let variables = flapwing::core::sensitivity::design_variables(&params).len();
     within_budget(path, &params, variables, budget)?;
@@ -77,7 +82,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
         }
     }
     for w in &o.warnings {
-        eprintln!("warning: {w}");
+        tell!("warning: {w}");
     }
     let eta = if defined(o.ct, o.cp) { format!("{:.4}", o.efficiency) } else { "n/a".into() };
     say!(

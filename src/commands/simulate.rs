@@ -1,6 +1,5 @@
 //! `flapwing simulate`: run a case and write its folder.
 
-use super::interrupt::{self, Interrupted};
 use super::{Budget, open, within_budget};
 use anyhow::{Context, Result};
 use flapwing::core::sanity;
@@ -23,7 +22,7 @@ pub struct Args {
     out: Option<PathBuf>,
     /// Replace the folder --out names if it holds files (the old run's files are
     /// deleted once the new run is in place; other files are kept).
-    #[arg(long)]
+    #[arg(long, requires = "out")]
     force: bool,
     #[command(flatten)]
     budget: Budget,
@@ -37,15 +36,13 @@ pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
     let path = path.as_path();
     let params = case.resolve()?;
     within_budget(path, &params, 0, budget)?;
+    // Not polled: an interrupt keeps nothing of a simulation, so the handler ends it at
+    // once (a step of a big case takes minutes), removing the private folder.
     let run = RunDir::new(out.as_deref(), path, "", force)?;
-    interrupt::polled();
     let started = Instant::now();
     let mut sim = Simulation::new(params);
     let bar = output::progress(sim.params().time.steps as u64, &path.display().to_string());
     while !sim.is_done() {
-        if interrupt::interrupted() {
-            return Err(Interrupted(format!(" at step {}: nothing was written", sim.step())).into());
-        }
         sim.advance().with_context(|| format!("{}: simulation failed", path.display()))?;
         bar.inc(1);
     }
@@ -85,7 +82,7 @@ pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
     write("summary.json", serde_json::to_string_pretty(&summary)?.as_bytes())?;
     let dir = run.commit()?;
     for w in &verdict.warnings {
-        eprintln!("warning: {}: {w}", path.display());
+        tell!("warning: {}: {w}", path.display());
     }
     let eta = verdict.efficiency.map_or_else(|| "n/a".into(), |e| format!("{e:.4}"));
     say!(

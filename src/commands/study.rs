@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace the folder --out names if it holds files (as simulate --force).
-    #[arg(long)]
+    #[arg(long, requires = "out")]
     force: bool,
 }
 
@@ -44,6 +44,13 @@ pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
         .collect::<Result<_>>()?;
     if let Some(bad) = rows.iter().find(|r| !(1..=6).contains(*r)) {
         bail!("--rows: row {bad} does not exist (1..=6)");
+    }
+    if let Some((k, r)) = rows.iter().enumerate().find(|(k, r)| rows[..*k].contains(r)) {
+        bail!(
+            "--rows: row {r} is given twice (at places {} and {})",
+            rows.iter().position(|x| x == r).map_or(0, |p| p + 1),
+            k + 1
+        );
     }
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
     interrupt::polled();
@@ -158,14 +165,14 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
             for o in &optima {
                 carry_schedules(o, &mut case);
             }
-            eprintln!("{}: {}", path.display(), title);
+            tell!("{}: {}", path.display(), title);
             std::fs::create_dir_all(&row_dir)
                 .with_context(|| format!("{}: cannot create", target.join(&row).display()))
                 .and_then(|()| {
                     optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir, &target.join(&row)).map(
                         |o| {
                             for w in &o.warnings {
-                                eprintln!("row {r}: warning: {w}");
+                                tell!("row {r}: warning: {w}");
                             }
                             optima.push(o.optimum.clone());
                             optimized_row(r, &title, paper[r - 1], &o)
@@ -173,16 +180,26 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
                     )
                 })
         };
+        // Interrupted before its first design point: nothing of the row to keep.
+        if result.is_err() && interrupt::interrupted() {
+            let _ = std::fs::remove_dir_all(&row_dir);
+            break;
+        }
         // A row that fails is marked so in the table, and the later rows still run
         // (from the optima there are); the study then ends with an error naming it.
         let row = result.unwrap_or_else(|e| {
-            eprintln!("row {r}: error: {e:#}");
+            tell!("row {r}: error: {e:#}");
             failed_row(r, title, paper[r - 1], started, &e)
         });
         if row.error.is_none() {
-            eprintln!(
+            tell!(
                 "row {r}: eta {:.4} (paper {:.3}), {} iterations, {} gradient runs, {} plain simulations, {:.1} s",
-                row.efficiency, row.paper, row.iterations, row.gradients, row.simulations, row.seconds
+                row.efficiency,
+                row.paper,
+                row.iterations,
+                row.gradients,
+                row.simulations,
+                row.seconds
             );
         }
         done.push(row);

@@ -46,7 +46,7 @@ pub struct RenderArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Replace the folder --out names if it holds files (as simulate --force).
-    #[arg(long)]
+    #[arg(long, requires = "out")]
     force: bool,
     #[command(flatten)]
     budget: super::Budget,
@@ -119,7 +119,7 @@ mod with_gui {
         let (loaded, path) = open(&args.case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE)), &args.set)?;
         let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
         if !has_display {
-            eprintln!(
+            tell!(
                 "note: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so the window cannot open.\n\
                  note: rendering the case headless instead: `flapwing render {} --out DIR` writes PNG frames \
                  (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",

@@ -53,10 +53,18 @@ impl Verdict {
     }
 }
 
-/// Judge the cycle means of a run of `params`.
+/// Judge the cycle means of a run of `params`. The bounds hold for means over whole
+/// periods only (over part of one, a downstroke's mean lift or a mean power of either
+/// sign is possible): a run averaged over part of a period gets no warning.
 pub fn judge(m: &Means<f64>, params: &Params<f64>) -> Verdict {
     let mut warnings = Vec::new();
-    let mut impossible = |what: String| warnings.push(format!("{what}: {}", likely_cause(params)));
+    let t = &params.time;
+    let whole = t.steps_per_period > 0 && (t.steps - t.average_from).is_multiple_of(t.steps_per_period);
+    let mut impossible = |what: String| {
+        if whole {
+            warnings.push(format!("{what}: {}", likely_cause(params)));
+        }
+    };
     if m.efficiency.is_finite() && m.efficiency > 1.0 && m.ct > 0.0 && m.cp > 0.0 {
         impossible(format!("efficiency {:.4} is above 1", m.efficiency));
     }

@@ -158,7 +158,7 @@ pub enum WorkerError {
     Optimum(String),
     /// The design's run would not fit this machine ([`crate::budget`]).
     #[error("not run: {0}; reduce mesh or time")]
-    TooLarge(#[from] crate::budget::TooLarge),
+    TooLarge(crate::budget::TooLarge),
     /// The solver panicked (a bug); the thread lives on.
     #[error("the solver stopped unexpectedly: {0}")]
     Panicked(String),
@@ -649,6 +649,13 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
 /// Whether the published state is stale (a Run/Pause changed it).
 fn published_state_is_stale(s: &Solver) -> bool {
     s.slot.lock().ok().and_then(|g| g.as_ref().map(|snap| snap.state != s.state())).unwrap_or(true)
+}
+
+// By hand, not `#[from]`: the message says it already (no source to print twice).
+impl From<crate::budget::TooLarge> for WorkerError {
+    fn from(e: crate::budget::TooLarge) -> Self {
+        Self::TooLarge(e)
+    }
 }
 
 /// The memory of the frames the window keeps of a run (one per step, each with the

@@ -38,9 +38,13 @@ pub enum RunDirError {
         /// A few of its entries.
         files: String,
     },
-    /// The target exists and is not a folder.
-    #[error("{}: exists and is not a folder", .0.display())]
+    /// The target exists and is not a folder, or names none of its own (`.`, `..`, `/`).
+    #[error("{}: is not a folder of its own (a file, `.`, `..` or a root); give a folder's name", .0.display())]
     NotAFolder(PathBuf),
+    /// The target is a symbolic link (a run replaces its target by renaming, which would
+    /// replace the link, not the folder it points to).
+    #[error("{}: is a symbolic link; give the folder it points to", .0.display())]
+    Link(PathBuf),
     /// Another run filled the target while this one ran; this run's results are kept
     /// elsewhere.
     #[error("{}: another run wrote it while this one ran; this run's results are in {}", .target.display(), .kept.display())]
@@ -51,19 +55,19 @@ pub enum RunDirError {
         kept: PathBuf,
     },
     /// A file-system operation failed.
-    #[error("{}: cannot {what}: {source}", .path.display())]
+    #[error("{}: cannot {what}: {reason}", .path.display())]
     Io {
         /// What was being done ("create", "write", "move into place").
         what: &'static str,
         /// The path it was done to.
         path: PathBuf,
         /// The operating system's reason.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
 }
 
 fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> RunDirError + 'a {
-    move |source| RunDirError::Io { what, path: path.to_path_buf(), source }
+    move |reason| RunDirError::Io { what, path: path.to_path_buf(), reason }
 }
 
 /// A results folder being written: files go into [`RunDir::path`], a private folder
@@ -90,6 +94,12 @@ impl RunDir {
 
     /// A run into `target`: refused if `target` holds any file and `force` is false.
     pub fn at(target: &Path, force: bool) -> Result<Self, RunDirError> {
+        if target.file_name().is_none() {
+            return Err(RunDirError::NotAFolder(target.into()));
+        }
+        if std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(RunDirError::Link(target.into()));
+        }
         recover(target);
         match std::fs::read_dir(target) {
             Ok(entries) if !force => {
@@ -144,7 +154,7 @@ impl RunDir {
         std::fs::write(&path, bytes).map_err(|e| RunDirError::Io {
             what: "write",
             path: self.target.join(name),
-            source: e,
+            reason: e,
         })
     }
 
@@ -152,11 +162,8 @@ impl RunDir {
     /// folder, a rename aside, a rename in, and the old run's files deleted (others
     /// moved into the new folder). Returns the target.
     pub fn commit(mut self) -> Result<PathBuf, RunDirError> {
-        let mut names: Vec<String> = std::fs::read_dir(&self.tmp)
-            .map_err(io("read", &self.tmp))?
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
+        let mut names = Vec::new();
+        walk(&self.tmp, Path::new(""), &mut |rel, _| names.push(rel.to_string_lossy().into_owned()));
         names.sort();
         names.push(FILES.into());
         std::fs::write(self.tmp.join(FILES), names.join("\n") + "\n").map_err(io("write", &self.target))?;
@@ -229,24 +236,63 @@ impl Drop for RunDir {
     }
 }
 
-/// Delete what the old run in `aside` wrote (its [`FILES`] list; without one, the
-/// files `new` now holds too), move the rest into `new`, and remove `aside` when that
-/// leaves it empty (else it stays, holding what could not be moved).
+/// Every file under `dir` (not folders), by its path relative to `dir` (`rel` is where
+/// `dir` is in the walk), with its full path.
+fn walk(dir: &Path, rel: &Path, each: &mut dyn FnMut(&Path, &Path)) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.filter_map(|e| e.ok()) {
+        let (path, rel) = (e.path(), rel.join(e.file_name()));
+        if e.file_type().is_ok_and(|t| t.is_dir()) {
+            walk(&path, &rel, each);
+        } else {
+            each(&rel, &path);
+        }
+    }
+}
+
+/// Delete what the old run in `aside` wrote (the files its [`FILES`] list names, the
+/// list last), move every other file into `new` at the same place (a file of the same
+/// name as the new run's as `NAME.before-force`, `NAME.before-force-2`, …), and
+/// remove `aside` with its emptied folders. Nothing of the user's is deleted.
 fn retire(aside: &Path, new: &Path) {
     let listed: Vec<String> =
         std::fs::read_to_string(aside.join(FILES)).map(|t| t.lines().map(str::to_string).collect()).unwrap_or_default();
-    let Ok(entries) = std::fs::read_dir(aside) else { return };
-    for e in entries.filter_map(|e| e.ok()) {
-        let name = e.file_name().to_string_lossy().into_owned();
-        let path = e.path();
-        let theirs = new.join(&name);
-        if listed.contains(&name) || (listed.is_empty() && theirs.exists()) {
-            let _ = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
-        } else if !theirs.exists() {
-            let _ = std::fs::rename(&path, &theirs);
+    walk(aside, Path::new(""), &mut |rel, path| {
+        let name = rel.to_string_lossy();
+        if name == FILES {
+            return;
+        }
+        if listed.iter().any(|l| *l == name) {
+            let _ = std::fs::remove_file(path);
+            return;
+        }
+        let mut theirs = new.join(rel);
+        for k in 1.. {
+            if !theirs.exists() {
+                break;
+            }
+            let suffix = if k == 1 { "before-force".to_string() } else { format!("before-force-{k}") };
+            theirs = new.join(format!("{name}.{suffix}"));
+        }
+        if let Some(parent) = theirs.parent() {
+            let _ = std::fs::create_dir_all(parent);
+        }
+        let _ = std::fs::rename(path, &theirs);
+    });
+    let _ = std::fs::remove_file(aside.join(FILES));
+    remove_empty(aside);
+}
+
+/// Remove `dir` and the folders under it that hold no file.
+fn remove_empty(dir: &Path) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.filter_map(|e| e.ok()) {
+            if e.file_type().is_ok_and(|t| t.is_dir()) {
+                remove_empty(&e.path());
+            }
         }
     }
-    let _ = std::fs::remove_dir(aside);
+    let _ = std::fs::remove_dir(dir);
 }
 
 /// Clean up after runs into `target` that were killed (their process is gone): remove
@@ -407,6 +453,41 @@ mod tests {
         assert_eq!(files(&target), [FILES, "notes.txt", "summary.json"], "the old history.csv is gone");
         assert_eq!(std::fs::read_to_string(target.join("summary.json")).expect("read"), "new");
         assert_eq!(files(root.path()), ["out"], "the old folder is removed");
+    }
+
+    #[test]
+    fn force_keeps_a_users_file_of_a_run_files_name_and_inside_subfolders() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let target = root.path().join("out");
+        let old = RunDir::at(&target, false).expect("prepare");
+        std::fs::create_dir(old.path().join("row2")).expect("subfolder");
+        old.write("row2/summary.json", b"old").expect("write");
+        old.commit().expect("commit");
+        std::fs::write(target.join("history.csv"), "mine").expect("a user's file");
+        std::fs::write(target.join("row2/notes.txt"), "mine too").expect("a user's file in a run's folder");
+        let new = RunDir::at(&target, true).expect("prepare");
+        new.write("history.csv", b"new").expect("write");
+        new.commit().expect("commit");
+        let read = |p: &str| std::fs::read_to_string(target.join(p)).expect(p);
+        assert_eq!(read("history.csv"), "new");
+        assert_eq!(read("history.csv.before-force"), "mine");
+        assert_eq!(read("row2/notes.txt"), "mine too");
+        assert!(!target.join("row2/summary.json").exists(), "the old run's file is gone");
+        assert_eq!(files(root.path()), ["out"], "no folder aside");
+    }
+
+    #[test]
+    fn links_and_nameless_targets_are_refused_before_any_work() {
+        let root = tempfile::tempdir().expect("tempdir");
+        std::fs::create_dir(root.path().join("real")).expect("dir");
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(root.path().join("real"), root.path().join("link")).expect("link");
+            let e = RunDir::at(&root.path().join("link"), true).expect_err("a link");
+            assert!(e.to_string().contains("symbolic link"), "{e}");
+        }
+        assert!(RunDir::at(&root.path().join(".."), true).is_err());
+        assert!(RunDir::at(Path::new("/"), true).is_err());
     }
 
     #[test]

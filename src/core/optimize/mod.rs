@@ -50,7 +50,15 @@ pub enum OptimizeError {
     },
     /// The baseline or the start point cannot be simulated.
     #[error("the baseline or the start point cannot be simulated: {0}")]
-    Solve(#[from] SolveError),
+    Solve(SolveError),
+}
+
+// By hand, not `#[from]`: that would make the `SolveError` the error's source too, and
+// a printed chain (`{:#}`) would say its message twice.
+impl From<SolveError> for OptimizeError {
+    fn from(e: SolveError) -> Self {
+        Self::Solve(e)
+    }
 }
 
 /// One evaluated design point.

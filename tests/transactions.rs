@@ -212,19 +212,20 @@ fn an_interrupted_optimization_keeps_its_best_design() {
 #[test]
 fn an_interrupted_study_keeps_its_rows_and_marks_the_interrupted_one() {
     let dir = tempfile::tempdir().expect("temp dir");
-    // Row 1 is one simulation (a fraction of a second); row 2's optimization takes
-    // seconds, so the signal comes during it.
-    let child = command(&["study", "table3", "--rows", "1,2,3", "--out", "st"], dir.path()).spawn().expect("spawn");
-    std::thread::sleep(Duration::from_secs(2));
+    // Row 1 is one simulation (a fraction of a second); row 6's optimization (28
+    // variables, 0.4 s a design point here) takes minutes, so the signal comes during
+    // it, after its first design points however loaded the machine.
+    let child = command(&["study", "table3", "--rows", "1,6,2", "--out", "st"], dir.path()).spawn().expect("spawn");
+    std::thread::sleep(Duration::from_secs(4));
     signal(&child, "-INT");
     let o = wait(child, Duration::from_secs(300));
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let st = dir.path().join("st");
     let md = std::fs::read_to_string(st.join("table.md")).expect("table.md");
-    assert!(md.contains("Row 2 was interrupted"), "{md}");
-    assert_eq!(json(&st.join("row2/summary.json"))["status"], "interrupted");
-    assert!(!st.join("row3").exists(), "no row after the interrupted one runs");
-    assert_eq!(entries(&st), [".flapwing-files", "row2", "table.csv", "table.md"]);
+    assert!(md.contains("Row 6 was interrupted"), "{md}");
+    assert_eq!(json(&st.join("row6/summary.json"))["status"], "interrupted");
+    assert!(!st.join("row2").exists(), "no row after the interrupted one runs");
+    assert_eq!(entries(&st), [".flapwing-files", "row6", "table.csv", "table.md"]);
 }
 
 #[test]

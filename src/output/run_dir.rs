@@ -214,7 +214,15 @@ impl RunDir {
                 Err(e)
                     if self.target.exists()
                         && matches!(e.kind(), ErrorKind::DirectoryNotEmpty | ErrorKind::AlreadyExists) => {}
-                Err(e) => return Err(io("move into place", &self.target)(e)),
+                Err(e) => {
+                    // The new run cannot go in: the old one goes back, as it was.
+                    if let Some(last) = asides.last()
+                        && !self.target.exists()
+                    {
+                        let _ = std::fs::rename(last, &self.target);
+                    }
+                    return Err(io("move into place", &self.target)(e));
+                }
             }
         }
         for aside in asides {

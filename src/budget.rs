@@ -45,7 +45,10 @@ pub struct TooLarge {
 /// and always when it exceeds the whole memory.
 pub fn plan(params: &Params<f64>, directions: usize, extra_bytes: f64, allow_large: bool) -> Result<Planned, TooLarge> {
     let estimate = Estimate::of(Size::of(params).with_directions(directions));
-    let seconds = (estimate.pairs > CALIBRATE_ABOVE_PAIRS).then(|| estimate.seconds(calibrate(params)));
+    // Once a process (half a second): the window plans every design it runs.
+    static SECONDS_PER_PAIR: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    let seconds = (estimate.pairs > CALIBRATE_ABOVE_PAIRS)
+        .then(|| estimate.seconds(*SECONDS_PER_PAIR.get_or_init(|| calibrate(params))));
     let memory_bytes = estimate.memory_bytes + extra_bytes;
     let summary = format!(
         "{:.0} wing panels, {} steps, {:.0} wake panels at the end: about {} of memory and {}",

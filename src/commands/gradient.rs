@@ -79,10 +79,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         (0..g.variables.len()).filter(|&k| only.is_empty() || only.contains(&g.variables[k].name)).collect();
     // The means judged as simulate judges them: η (and its gradient) only where it is
     // defined, a warning for what is physically impossible.
-    let (cl, ct, cp) = (g.cl.value, g.ct.value, g.cp.value);
-    let means =
-        flapwing::core::loads::Means { cl, ct, cp, cp_force: cp, cp_pressure: cp, efficiency: g.efficiency.value };
-    let verdict = flapwing::core::sanity::judge(&means, &params);
+    let verdict = flapwing::core::sanity::judge(&g.means(), &params);
     let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     let func = |f: &Function| serde_json::json!({ "value": f.value, "gradient": pick(&f.gradient) });
     let ks: Vec<_> =

@@ -313,11 +313,8 @@ fn recover(target: &Path) {
     for e in entries.filter_map(|e| e.ok()) {
         let entry = e.file_name().to_string_lossy().into_owned();
         let Some(rest) = entry.strip_prefix(&format!(".{name}.")) else { continue };
-        let (what, pid) = match rest.split_once('-') {
-            Some((what, tail)) => (what, tail.split('-').next().and_then(|p| p.parse::<u32>().ok())),
-            None => continue,
-        };
-        if pid.is_none_or(|pid| !gone(pid)) {
+        let Some((what, tail)) = rest.split_once('-') else { continue };
+        if !left_by_ended_run(tail) {
             continue;
         }
         match what {
@@ -333,6 +330,12 @@ fn recover(target: &Path) {
     }
 }
 
+/// Whether `PID-N` (the tail of a name [`unique_beside`] made) names a process that
+/// has ended.
+fn left_by_ended_run(tail: &str) -> bool {
+    tail.split('-').next().and_then(|p| p.parse::<u32>().ok()).is_some_and(gone)
+}
+
 /// Whether process `pid` has ended (false where that cannot be told).
 fn gone(pid: u32) -> bool {
     Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{pid}")).exists()
@@ -346,10 +349,11 @@ fn claim(base: &Path, name: &str) -> Result<PathBuf, RunDirError> {
     if let Ok(entries) = std::fs::read_dir(base) {
         for e in entries.filter_map(|e| e.ok()) {
             let entry = e.file_name().to_string_lossy().into_owned();
-            let stale = entry.strip_prefix('.').and_then(|r| r.rsplit_once(".tmp-")).and_then(|(claimed, tail)| {
-                let pid = tail.split('-').next()?.parse::<u32>().ok()?;
-                gone(pid).then(|| claimed.to_string())
-            });
+            let stale = entry
+                .strip_prefix('.')
+                .and_then(|r| r.rsplit_once(".tmp-"))
+                .filter(|(_, tail)| left_by_ended_run(tail))
+                .map(|(claimed, _)| claimed.to_string());
             if let Some(claimed) = stale {
                 let _ = std::fs::remove_dir_all(e.path());
                 let _ = std::fs::remove_dir(base.join(claimed));

@@ -391,9 +391,7 @@ pub(super) fn magnitude(v: f64, fallback: f64) -> f64 {
 /// A design point whose means are physically impossible (efficiency above 1, negative
 /// power, lift beyond a lifting surface's) is a failed evaluation, never an optimum.
 fn physical(params: &Params<f64>, g: &Gradients) -> Result<(), SolveError> {
-    let (cl, ct, cp) = (g.cl.value, g.ct.value, g.cp.value);
-    let m = Means { cl, ct, cp, cp_force: cp, cp_pressure: cp, efficiency: g.efficiency.value };
-    let verdict = crate::core::sanity::judge(&m, params);
+    let verdict = crate::core::sanity::judge(&g.means(), params);
     match verdict.warnings.first() {
         None => Ok(()),
         Some(w) => Err(SolveError::Unphysical(w.clone())),

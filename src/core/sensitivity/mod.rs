@@ -140,6 +140,15 @@ pub struct Gradients {
     pub ks: Vec<(usize, Function)>,
 }
 
+impl Gradients {
+    /// The cycle means' values (C_P for both power models, which the gradients do not
+    /// keep apart), to judge them as a run's ([`crate::core::sanity::judge`]).
+    pub fn means(&self) -> Means<f64> {
+        let (cl, ct, cp) = (self.cl.value, self.ct.value, self.cp.value);
+        Means { cl, ct, cp, cp_force: cp, cp_pressure: cp, efficiency: self.efficiency.value }
+    }
+}
+
 /// What one run gives: the four means and the KS values of the averaging window.
 #[derive(Clone)]
 struct Outputs {

@@ -6,7 +6,8 @@
 //!   imports no GPU or UI crate).
 //! - [`output`] writes what users open (files and figures); `gui` (the workbench
 //!   window) and `view` (the scene, the wgpu renderer, headless PNG frames) come with
-//!   the default feature `gui`. The subcommands live in the binary (`src/commands/`).
+//!   the default feature `gui`. [`sweep`] expands a sweep file into points and reads a
+//!   sweep folder back into one table. The subcommands live in the binary (`src/commands/`).
 //! - The repository's `docs/` has the rest: `cli.md`, `case-file.md`, `workbench.md`,
 //!   `method.md`, `paper-results.md`, `performance.md` and `design.md` (the layers,
 //!   the threading, the data flow and the error policy).
@@ -18,6 +19,7 @@ pub mod core;
 #[cfg(feature = "gui")]
 pub mod gui;
 pub mod output;
+pub mod sweep;
 #[cfg(feature = "gui")]
 pub mod view;
 

@@ -5,14 +5,14 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{check, gradient, optimize, simulate, study, window};
+use commands::{check, gradient, optimize, simulate, study, sweep, window};
 
 /// Unsteady vortex-lattice workbench for flapping-wing design.
 #[derive(Parser)]
 #[command(version, about)]
 struct Cli {
     #[command(subcommand)]
-    command: Option<Command>,
+    pub(crate) command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -34,6 +34,9 @@ enum Command {
     Cases,
     /// Run a case offscreen and write every K-th step as PNG plus manifest.json.
     Render(window::RenderArgs),
+    /// Run a sweep file's points (a grid or a zip of case keys) here N at a time or as
+    /// a Slurm job array, resumable; collect them into results.csv, results.md and maps.
+    Sweep(sweep::Args),
 }
 
 fn main() {
@@ -42,7 +45,16 @@ fn main() {
         Err(e) => exit_on_argument_error(e),
     };
     commands::interrupt::install();
-    let result = match cli.command {
+    if let Err(e) = dispatch(cli.command) {
+        tell!("error: {e:#}");
+        let interrupted = e.downcast_ref::<commands::interrupt::Interrupted>().is_some();
+        std::process::exit(if interrupted { commands::interrupt::EXIT_CODE } else { 1 });
+    }
+}
+
+/// Run one command (`None`: the window).
+fn dispatch(command: Option<Command>) -> anyhow::Result<()> {
+    match command {
         Some(Command::Cases) => commands::list_cases(),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Check(args)) => check::run(args),
@@ -52,11 +64,7 @@ fn main() {
         Some(Command::Gui(args)) => window::gui(args),
         None => window::gui(window::GuiArgs::default()),
         Some(Command::Render(args)) => window::render(args),
-    };
-    if let Err(e) = result {
-        tell!("error: {e:#}");
-        let interrupted = e.downcast_ref::<commands::interrupt::Interrupted>().is_some();
-        std::process::exit(if interrupted { commands::interrupt::EXIT_CODE } else { 1 });
+        Some(Command::Sweep(args)) => sweep::run(args),
     }
 }
 
@@ -67,17 +75,7 @@ fn exit_on_argument_error(e: clap::Error) -> ! {
     if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
         e.exit();
     }
-    // clap's message up to its usage, on one line ("the following required arguments
-    // were not provided: --out <OUT>").
-    let text = e.render().to_string();
-    let said: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-        .filter(|l| !l.is_empty())
-        .collect();
-    let said = said.join(" ");
-    let said = said.strip_prefix("error: ").unwrap_or(&said);
+    let said = commands::one_line(&e);
     tell!("error: {said} (flapwing help lists the commands, flapwing help COMMAND the arguments)");
     std::process::exit(1);
 }

@@ -12,7 +12,7 @@
 pub mod edit;
 mod overrides;
 mod resolve;
-mod shape;
+pub(crate) mod shape;
 
 use overrides::{apply_override, syntax_error};
 

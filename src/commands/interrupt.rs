@@ -1,12 +1,20 @@
 //! Ctrl-C and SIGTERM. A command that checks [`interrupted`] between its steps (it
 //! called [`polled`]) ends itself and keeps what it can; any other is ended by the
 //! handler at once, which first removes every results folder not yet committed. A
-//! second signal always ends the process at once.
+//! second signal ends the process at once, unless it comes within half a second of
+//! the first: `timeout -s INT` signals its command and then the command's whole
+//! process group, so one interrupt arrives twice.
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 static POLLED: AtomicBool = AtomicBool::new(false);
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+static FIRST: OnceLock<Instant> = OnceLock::new();
+
+/// Signals this close after the first are the same interrupt.
+const ECHO: Duration = Duration::from_millis(500);
 
 /// The exit code of an interrupted run (128 + SIGINT, as a shell reports it).
 pub const EXIT_CODE: i32 = 130;
@@ -14,8 +22,12 @@ pub const EXIT_CODE: i32 = 130;
 /// Install the handler (once, in `main`).
 pub fn install() {
     let handled = ctrlc::set_handler(|| {
-        if POLLED.load(Ordering::SeqCst) && !INTERRUPTED.swap(true, Ordering::SeqCst) {
-            return;
+        if POLLED.load(Ordering::SeqCst) {
+            let first = !INTERRUPTED.swap(true, Ordering::SeqCst);
+            let at = *FIRST.get_or_init(Instant::now);
+            if first || at.elapsed() < ECHO {
+                return;
+            }
         }
         let _no_commit = flapwing::output::run_dir::abandon_all();
         tell!("error: interrupted: nothing was written");

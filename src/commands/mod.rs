@@ -24,6 +24,7 @@ pub mod interrupt;
 pub mod optimize;
 pub mod simulate;
 pub mod study;
+pub mod sweep;
 pub mod window;
 
 use anyhow::Result;
@@ -88,4 +89,24 @@ pub fn within_budget(
         tell!("note: {}: {}", path.display(), planned.summary);
     }
     Ok((planned.estimate, planned.seconds))
+}
+
+/// clap's message up to its usage, on one line ("the following required arguments
+/// were not provided: --out <OUT>").
+pub fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let said: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    let said = said.join(" ");
+    said.strip_prefix("error: ").unwrap_or(&said).to_string()
+}
+
+/// Another program's error output as one line (its exit status where it said nothing).
+pub fn tell_lines(text: &str, status: std::process::ExitStatus) -> String {
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    if lines.is_empty() { format!("it said nothing ({status})") } else { lines.join("; ") }
 }

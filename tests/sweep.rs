@@ -92,10 +92,19 @@ fn a_sweep_equals_its_points_run_one_by_one() {
         let set_a = format!("flapping.amplitude_deg={}", row[2]);
         let o = flapwing(&["simulate", "paper-k0.75", "--set", &set_k, "--set", &set_a, "--out", &by_hand], root);
         assert!(o.status.success(), "{}", stderr(&o));
-        let alone = json(&root.join(&by_hand).join("summary.json"));
+        let alone = std::fs::read_to_string(root.join(&by_hand).join("summary.json")).expect("summary.json");
         for (col, key) in [(3, "CL"), (4, "CT"), (5, "CP"), (6, "efficiency")] {
+            // Both texts read by Rust's own parser, not through a JSON library.
             let mine: f64 = row[col].parse().expect("a number");
-            assert_eq!(mine.to_bits(), alone[key].as_f64().expect(key).to_bits(), "point {} {key}", row[0]);
+            let theirs: f64 = number_in(&alone, key).parse().expect("a number");
+            assert_eq!(
+                mine.to_bits(),
+                theirs.to_bits(),
+                "point {} {key}: {} against {}",
+                row[0],
+                row[col],
+                number_in(&alone, key)
+            );
         }
         let point = root.join(format!("map/points/{:04}/result", k + 1));
         for file in ["history.csv", "wake.vtp", "case.toml"] {
@@ -104,6 +113,12 @@ fn a_sweep_equals_its_points_run_one_by_one() {
             assert!(a == b, "point {}: {file} differs from the point run alone", k + 1);
         }
     }
+}
+
+/// The text of the number after `"key": ` in pretty-printed JSON.
+fn number_in<'a>(json: &'a str, key: &str) -> &'a str {
+    let at = json.find(&format!("\"{key}\": ")).unwrap_or_else(|| panic!("{key} in {json}")) + key.len() + 4;
+    json[at..].split([',', '\n']).next().expect("a number").trim()
 }
 
 /// A sweep's progress: the points whose result folders are complete.
@@ -159,6 +174,7 @@ fn a_killed_sweep_resumes_without_recomputing_finished_points() {
         assert!(!said.contains(&format!("point {i:04} done")), "point {i} ran again: {said}");
     }
     assert_eq!(complete(&out, 8).len(), 8);
+    assert!(running_points(&out).is_empty());
     let rows = csv(&out.join("results.csv"));
     assert!(rows[1..].iter().all(|r| r[r.len() - 2] == "done"), "{rows:?}");
     // What the killed point left (its private folder) is gone.
@@ -169,6 +185,58 @@ fn a_killed_sweep_resumes_without_recomputing_finished_points() {
             .collect();
         assert!(names.iter().all(|n| !n.starts_with('.')), "point {i}: {names:?}");
     }
+}
+
+/// The process ids of `flapwing sweep point` processes of the sweep in `out` (Linux;
+/// `out` as the sweep's working folder resolves it).
+fn running_points(out: &Path) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in std::fs::read_dir("/proc").into_iter().flatten().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let cmdline = std::fs::read(e.path().join("cmdline")).unwrap_or_default();
+        let args: Vec<String> = cmdline.split(|&b| b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        // The sweep names its folder as it was given (relative to the test's folder).
+        let cwd = std::fs::read_link(e.path().join("cwd")).unwrap_or_default();
+        let same = |p: &Path| std::fs::canonicalize(p).ok() == std::fs::canonicalize(out).ok();
+        if args.windows(3).any(|w| w[0] == "sweep" && w[1] == "point" && same(&cwd.join(&w[2]))) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// `kill -9` of the sweep alone (not its process group): its running point stops too
+/// instead of running on unseen, and the sweep again finishes the rest.
+#[test]
+fn a_point_stops_when_its_sweep_is_killed() {
+    if !Path::new("/proc/self").exists() {
+        return; // the test finds the points' processes in /proc
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    // Two points of 5 periods, about 4 s each: the first is killed early in its run.
+    let spec = sweep_file(root, "slow.toml", "\"time.periods\" = [5.0]\n\"flight.root_pitch_deg\" = [0.0, 1.0]\n");
+    let out = root.join("slow");
+    let mut child =
+        command(&["sweep", spec.to_str().expect("path"), "--out", "slow", "--jobs", "1"], root).spawn().expect("spawn");
+    let started = Instant::now();
+    while running_points(&out).is_empty() {
+        assert!(child.try_wait().expect("wait").is_none(), "the sweep ended before a point was seen running");
+        assert!(started.elapsed() < Duration::from_secs(60), "no point running after 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("kill -9 the sweep");
+    let _ = child.wait();
+    let killed = Instant::now();
+    while !running_points(&out).is_empty() {
+        // Well before the point would end by itself.
+        assert!(killed.elapsed() < Duration::from_secs(2), "a point still runs 2 s after its sweep was killed");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(complete(&out, 2).is_empty(), "the killed point did not run on to its end");
+    let o = flapwing(&["sweep", spec.to_str().expect("path"), "--out", "slow"], root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(complete(&out, 2).len(), 2);
 }
 
 #[test]
@@ -197,6 +265,15 @@ fn a_failing_point_is_recorded_and_the_others_run() {
     assert!(!root.join("map/points/0002/failed.json").exists(), "a stale failure record is removed");
     let rows = csv(&root.join("map/results.csv"));
     assert!(rows[1..].iter().all(|r| r[8] == "done"));
+    // A result damaged by hand is a failure, and the sweep again replaces it.
+    std::fs::remove_file(root.join("map/points/0003/result/summary.json")).expect("remove");
+    let o = flapwing(&["sweep", "collect", "map"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("point 0003: ") && stderr(&o).contains("summary.json"), "{}", stderr(&o));
+    let o = flapwing(&["sweep", spec.to_str().expect("path"), "--out", "map"], root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("3 of 4 points complete already; running the other 1"), "{}", stderr(&o));
+    assert!(root.join("map/points/0003/result/summary.json").is_file());
 }
 
 #[test]
@@ -221,6 +298,22 @@ fn bad_sweeps_are_refused_before_anything_runs() {
         assert!(said.contains(expect), "{axes}: {said}");
         assert!(!root.join("bad").exists(), "nothing written for {axes}");
     }
+    // A base case changed since: refused before anything is written, so the folder
+    // stays as the first sweep left it.
+    let base = root.join("base.toml");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cases/paper-k0.75.toml"))
+        .expect("case");
+    std::fs::write(&base, &text).expect("write");
+    let on = |b: &str| format!("base = \"{b}\"\n[axes]\n\"flight.reduced_frequency\" = [0.5, 0.75]\n");
+    std::fs::write(root.join("own.toml"), on("base.toml")).expect("write");
+    let o = flapwing(&["sweep", "own.toml", "--out", "own"], root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(root.join("own/points/0001")).expect("remove a point");
+    std::fs::write(&base, text.replace("root_pitch_deg = 5.0", "root_pitch_deg = 6.0")).expect("edit the base");
+    let o = flapwing(&["sweep", "own.toml", "--out", "own"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("differs from the case this sweep makes now"), "{}", stderr(&o));
+    assert!(!root.join("own/points/0001").exists(), "nothing written by a refused sweep");
     // Another sweep's folder is not mixed with this one's.
     let a = sweep_file(root, "a.toml", "\"flight.reduced_frequency\" = [0.5]\n");
     let o = flapwing(&["sweep", a.to_str().expect("path"), "--out", "ab"], root);

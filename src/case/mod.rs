@@ -56,6 +56,13 @@ pub enum CaseError {
 /// The largest case file read (1 MiB; the shipped ones are under 2 KiB).
 pub const MAX_CASE_BYTES: u64 = 1 << 20;
 
+/// The 1-based line of byte `at` of `text` (an error's span start; a key at the start
+/// of line 2 is on line 2).
+pub fn line_of(text: &str, at: usize) -> usize {
+    let at = at.min(text.len());
+    text.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
 impl CaseError {
     /// An [`CaseError::Invalid`] with the key and the reason cut to a readable length
     /// (a message never echoes a long input whole).

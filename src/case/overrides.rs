@@ -4,7 +4,7 @@
 use super::CaseError;
 
 pub(super) fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> CaseError {
-    let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(1);
+    let line = e.span().map(|s| super::line_of(text, s.start)).unwrap_or(1);
     CaseError::Syntax {
         file: file.into(),
         line,

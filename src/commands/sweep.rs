@@ -102,17 +102,9 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
     let spec = Spec::load(spec_path)?;
     let points = spec.points()?;
     let file = spec_path.display();
-    let mut extra = spec.args.clone();
-    if args.budget.allow_large {
-        extra.push("--allow-large".into());
-    }
-    // The command's arguments are checked once, as a point will give them.
-    let mut argv: Vec<String> =
-        vec!["flapwing".into(), spec.command.name().into(), "case.toml".into(), "--out".into(), "result".into()];
-    argv.extend(extra.iter().cloned());
-    if let Err(e) = <crate::Cli as clap::Parser>::try_parse_from(&argv) {
-        bail!("{file}: args: {}", super::one_line(&e));
-    }
+    let abs = std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
+    let (extra, warm) = command_args(&spec, spec_path, &abs, args.budget.allow_large)?;
+    let variables = values_of(&extra, "--variable");
     let mut seconds = 0.0;
     for p in &points {
         let name = || format!("{file}: point {} ({})", folder(p.index), spec.describe(&p.values));
@@ -120,15 +112,19 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
         let directions = match spec.command {
             SweepCommand::Simulate => 0,
             _ => {
-                let n = flapwing::core::sensitivity::design_variables(&params).len();
-                if n == 0 {
+                let all = flapwing::core::sensitivity::design_variables(&params);
+                if all.is_empty() {
                     bail!(
                         "{}: morphing: no mode has a schedule, so {} has no design variable",
                         name(),
                         spec.command.name()
                     );
                 }
-                n
+                if let Some((_, bad)) = variables.iter().find(|(_, v)| !all.iter().any(|d| d.name == *v)) {
+                    let names: Vec<&str> = all.iter().map(|d| d.name.as_str()).collect();
+                    bail!("{}: args: --variable {bad}: no such design variable; it has: {}", name(), names.join(", "));
+                }
+                all.len()
             }
         };
         let planned = flapwing::budget::plan(&params, directions, 0.0, args.budget.allow_large).map_err(|e| {
@@ -142,6 +138,7 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
         command: spec.command.name().into(),
         combine: format!("{:?}", spec.combine).to_lowercase(),
         args: extra,
+        title: spec.title.clone(),
         axes: spec.axes.iter().map(|a| a.key.clone()).collect(),
         points: points
             .iter()
@@ -151,17 +148,33 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
             })
             .collect(),
     };
+    if args.slurm {
+        let exe = std::env::current_exe().context("cannot find this program's path for the tasks")?;
+        for (what, p) in [("the sweep folder", &abs), ("this program", &exe)] {
+            let s = p.to_string_lossy();
+            if s.chars().any(|c| c.is_whitespace() || c.is_control() || "'\"\\%$`".contains(c)) {
+                bail!(
+                    "{}: {what}'s path has a space, a quote or a % sign, which a Slurm script cannot name safely; \
+                     choose another --out",
+                    p.display()
+                );
+            }
+        }
+    }
     let texts: Vec<String> = points.iter().map(|p| spec.case_text(p)).collect();
-    prepare(dir, &manifest, &texts, &std::fs::read(spec_path).unwrap_or_default())?;
+    prepare(dir, &manifest, &texts, &std::fs::read(spec_path).unwrap_or_default(), warm.as_deref())?;
     let pending: Vec<usize> = points
         .iter()
         .map(|p| p.index)
         .filter(|&i| results::state(&results::point_dir(dir, i), spec.command) != State::Done)
         .collect();
     let done = points.len() - pending.len();
-    if done > 0 {
+    let verb = if args.slurm { "submitting" } else { "running" };
+    if done > 0 && pending.is_empty() {
+        tell!("{}: all {done} points are complete already", dir.display());
+    } else if done > 0 {
         tell!(
-            "{}: {done} of {} points complete already; running the other {}",
+            "{}: {done} of {} points complete already; {verb} the other {}",
             dir.display(),
             points.len(),
             pending.len()
@@ -196,7 +209,7 @@ fn cores() -> usize {
 /// Make `dir` this sweep's folder: a new one, or one this same sweep made before (its
 /// complete points are kept). A folder of another sweep, or of anything else, is
 /// refused: a point's results must be of the case in its folder.
-fn prepare(dir: &Path, manifest: &Manifest, texts: &[String], spec_text: &[u8]) -> Result<()> {
+fn prepare(dir: &Path, manifest: &Manifest, texts: &[String], spec_text: &[u8], warm: Option<&[u8]>) -> Result<()> {
     let d = dir.display();
     if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
         bail!("{d}: is a symbolic link; give the folder it points to");
@@ -227,18 +240,37 @@ fn prepare(dir: &Path, manifest: &Manifest, texts: &[String], spec_text: &[u8]) 
             }
         }
     }
+    // Everything is checked before anything is written.
+    let mut missing = Vec::new();
     for (p, text) in manifest.points.iter().zip(texts) {
-        let pdir = results::point_dir(dir, p.point);
-        let case = pdir.join("case.toml");
+        let case = results::point_dir(dir, p.point).join("case.toml");
         match std::fs::read_to_string(&case) {
-            Ok(old) if body(&old) == body(text) => continue,
+            Ok(old) if body(&old) == body(text) => {}
             Ok(_) => bail!(
                 "{}: differs from the case this sweep makes now (has the base case changed?); \
                  choose another --out, or delete the folder to start over",
                 case.display()
             ),
-            Err(_) => {}
+            Err(_) => missing.push((p.point, text)),
         }
+    }
+    let warm_file = dir.join(WARM_START);
+    if let Some(w) = warm
+        && std::fs::read(&warm_file).is_ok_and(|old| old != w)
+    {
+        bail!(
+            "{}: differs from the --warm-start this sweep gives now; choose another --out, or delete the folder to start over",
+            warm_file.display()
+        );
+    }
+    if let Some(w) = warm {
+        std::fs::create_dir_all(dir).with_context(|| format!("{d}: cannot create"))?;
+        flapwing::output::write_atomic(&warm_file, w)
+            .with_context(|| format!("{}: cannot write", warm_file.display()))?;
+    }
+    for (point, text) in missing {
+        let pdir = results::point_dir(dir, point);
+        let case = pdir.join("case.toml");
         std::fs::create_dir_all(&pdir).with_context(|| format!("{}: cannot create", pdir.display()))?;
         flapwing::output::write_atomic(&case, text.as_bytes())
             .with_context(|| format!("{}: cannot write", case.display()))?;
@@ -250,6 +282,68 @@ fn prepare(dir: &Path, manifest: &Manifest, texts: &[String], spec_text: &[u8]) 
     flapwing::output::write_atomic(&dir.join("sweep.json"), json.as_bytes())
         .with_context(|| format!("{d}/sweep.json: cannot write"))?;
     Ok(())
+}
+
+/// The copy of an optimization sweep's `--warm-start` in its folder (the points name it).
+const WARM_START: &str = "warm-start.toml";
+
+/// The values of `flag` in `args` (`--flag v` and `--flag=v`), with the place of each.
+fn values_of(args: &[String], flag: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    for (k, a) in args.iter().enumerate() {
+        if a == flag {
+            if let Some(v) = args.get(k + 1) {
+                out.push((k + 1, v.clone()));
+            }
+        } else if let Some(v) = a.strip_prefix(&format!("{flag}=")) {
+            out.push((k, v.to_string()));
+        }
+    }
+    out
+}
+
+/// The command's further arguments as every point gives them (checked by the command's
+/// own parser, with `--allow-large` added where given), and the text of a
+/// `--warm-start` file (read relative to the sweep file, as `base` is; the points name
+/// its copy in the sweep folder `abs`).
+fn command_args(
+    spec: &Spec,
+    spec_path: &Path,
+    abs: &Path,
+    allow_large: bool,
+) -> Result<(Vec<String>, Option<Vec<u8>>)> {
+    let file = spec_path.display();
+    let mut extra = spec.args.clone();
+    if let Some(h) = extra.iter().find(|a| ["-h", "--help", "-V", "--version"].contains(&a.as_str())) {
+        bail!(
+            "{file}: args: `{h}` prints help, not a run; `flapwing {} --help` lists the arguments",
+            spec.command.name()
+        );
+    }
+    if allow_large {
+        extra.push("--allow-large".into());
+    }
+    let mut warm = None;
+    if let Some((k, given)) = values_of(&extra, "--warm-start").pop() {
+        let at = spec_path.parent().unwrap_or(Path::new("")).join(&given);
+        flapwing::case::Case::load(&at, &[]).map_err(|e| anyhow!("{file}: args: --warm-start {given}: {e}"))?;
+        warm = Some(std::fs::read(&at).with_context(|| format!("{}: cannot read", at.display()))?);
+        let copy = abs.join(WARM_START).display().to_string();
+        extra[k] = if extra[k].starts_with("--warm-start=") { format!("--warm-start={copy}") } else { copy };
+    }
+    if let Some((_, m)) = values_of(&extra, "--method").pop()
+        && !["direct", "dual", "fd"].contains(&m.as_str())
+    {
+        bail!("{file}: args: --method {m}: not one of direct, dual, fd");
+    }
+    // The command's own parser, as a point will run it.
+    let mut argv: Vec<String> =
+        vec!["flapwing".into(), spec.command.name().into(), "case.toml".into(), "--out".into(), "result".into()];
+    argv.extend(extra.iter().cloned());
+    if let Err(e) = <crate::Cli as clap::Parser>::try_parse_from(&argv) {
+        bail!("{file}: args: {}", super::one_line(&e));
+    }
+    Ok((extra, warm))
 }
 
 /// The arguments that change a point's results (`--allow-large` only lets it run).
@@ -272,7 +366,11 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
     }
     let exe = std::env::current_exe().context("cannot find this program's path to run the points")?;
     let jobs = jobs.min(pending.len());
-    let threads = (cores() / jobs).max(1);
+    // The user's own RAYON_NUM_THREADS stands; else the cores are shared out.
+    let threads = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .filter(|t| t.parse::<usize>().is_ok_and(|t| t > 0))
+        .unwrap_or_else(|| (cores() / jobs).max(1).to_string());
     interrupt::polled();
     let bar = flapwing::output::progress(pending.len() as u64, &format!("{} points", dir.display()));
     let mut running: Vec<(usize, Child, Instant)> = Vec::new();
@@ -289,7 +387,7 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
             }
             bar.finish_and_clear();
             return Err(Interrupted(format!(
-                ": {completed} of {} points completed; the sweep again on {} runs the rest",
+                ": {completed} of the {} points to run completed; the same sweep again on {} runs the rest",
                 pending.len(),
                 dir.display()
             ))
@@ -305,7 +403,8 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
                 .args(["sweep", "point"])
                 .arg(dir)
                 .arg(i.to_string())
-                .env("RAYON_NUM_THREADS", threads.to_string())
+                .env("RAYON_NUM_THREADS", &threads)
+                .env(PARENT_WATCH, "1")
                 .stdin(Stdio::null())
                 .stdout(log.try_clone()?)
                 .stderr(log)
@@ -354,16 +453,42 @@ fn command_of(dir: &Path) -> Result<SweepCommand> {
         .ok_or_else(|| anyhow!("{}/sweep.json: unreadable", dir.display()))
 }
 
+/// Set for the points a local sweep runs: a point whose sweep has gone (killed with
+/// `kill -9`, so it could not stop its points) stops too, within a fifth of a second.
+const PARENT_WATCH: &str = "FLAPWING_SWEEP_PARENT_WATCH";
+
+/// End this process (as an interrupt does, its private folders removed) when its parent
+/// process ends.
+fn watch_parent() {
+    #[cfg(unix)]
+    {
+        let parent = std::os::unix::process::parent_id();
+        std::thread::spawn(move || {
+            loop {
+                std::thread::sleep(Duration::from_millis(200));
+                if std::os::unix::process::parent_id() != parent {
+                    let _no_commit = flapwing::output::run_dir::abandon_all();
+                    tell!("error: the sweep that ran this point has ended; nothing of the point was written");
+                    std::process::exit(interrupt::EXIT_CODE);
+                }
+            }
+        });
+    }
+}
+
 /// `flapwing sweep point DIR N`: run point N's case into its `result` folder, unless
 /// it is complete; a failure is recorded in `failed.json` (and the exit is 1).
 fn point(dir: &Path, index: Option<usize>) -> Result<()> {
     let index = match index {
         Some(i) => i,
-        None => std::env::var("SLURM_ARRAY_TASK_ID")
-            .ok()
-            .and_then(|s| s.parse().ok())
-            .context("no point number: give INDEX, or run as a task of a Slurm array (SLURM_ARRAY_TASK_ID)")?,
+        None => match std::env::var("SLURM_ARRAY_TASK_ID") {
+            Ok(s) => s.trim().parse().map_err(|_| anyhow!("SLURM_ARRAY_TASK_ID `{s}`: not a point number"))?,
+            Err(_) => bail!("no point number: give INDEX, or run as a task of a Slurm array (SLURM_ARRAY_TASK_ID)"),
+        },
     };
+    if std::env::var_os(PARENT_WATCH).is_some() {
+        watch_parent();
+    }
     let m = Manifest::read(dir).map_err(|e| anyhow!(e))?;
     let command = m.command().context("unknown command")?;
     if !m.points.iter().any(|p| p.point == index) {
@@ -384,8 +509,9 @@ fn point(dir: &Path, index: Option<usize>) -> Result<()> {
         result.display().to_string(),
     ];
     argv.extend(m.args.iter().cloned());
-    if state == State::Interrupted {
-        // An interrupted optimization's best design so far is replaced by a whole run.
+    if matches!(state, State::Interrupted | State::Damaged(_)) {
+        // An interrupted optimization's best design so far, or a damaged result, is
+        // replaced by a whole run.
         argv.push("--force".into());
     }
     let cli = <crate::Cli as clap::Parser>::try_parse_from(&argv).map_err(|e| anyhow!("{}", super::one_line(&e)))?;
@@ -434,13 +560,13 @@ impl Collected {
     /// Print the summary line; an error naming the failed points, if any.
     fn report(&self, dir: &Path) -> Result<()> {
         say!(
-            "{}: {} points: {} done, {} failed, {} not run{} -> {}",
+            "{}: {} points: {} done, {} failed, {} pending{} -> {}",
             dir.display(),
             self.rows,
             self.done,
             self.failed.len(),
             self.pending,
-            if self.figures.is_empty() { String::new() } else { format!(", maps {}", self.figures.join(", ")) },
+            if self.figures.is_empty() { String::new() } else { format!(", figures {}", self.figures.join(", ")) },
             dir.join("results.csv").display()
         )?;
         if let Some((i, e)) = self.failed.first() {
@@ -478,7 +604,7 @@ fn collect(dir: &Path) -> Result<Collected> {
     let failed = rows
         .iter()
         .filter_map(|r| match &r.state {
-            State::Failed(e) => Some((r.point, e.clone())),
+            State::Failed(e) | State::Damaged(e) => Some((r.point, e.clone())),
             _ => None,
         })
         .collect();
@@ -516,15 +642,6 @@ fn slurm(dir: &Path, pending: &[usize], args: &Args) -> Result<()> {
     }
     let abs = std::fs::canonicalize(dir).with_context(|| format!("{d}: cannot resolve"))?;
     let exe = std::env::current_exe().context("cannot find this program's path for the tasks")?;
-    for (what, p) in [("the sweep folder", &abs), ("this program", &exe)] {
-        let s = p.to_string_lossy();
-        if s.chars().any(|c| c.is_whitespace() || "'\"\\%$`".contains(c)) {
-            bail!(
-                "{}: {what}'s path has a space or a quote, which a Slurm script cannot name safely; move it",
-                p.display()
-            );
-        }
-    }
     let mut script = String::from(
         "#!/bin/sh\n# Written by flapwing sweep --slurm: one task a point, each running this same\n# binary on its point's case (flapwing sweep point DIR N). Resubmitting runs only\n# the points not yet complete.\n",
     );
@@ -633,8 +750,16 @@ fn slurm(dir: &Path, pending: &[usize], args: &Args) -> Result<()> {
         tell!("squeue -j {id} shows them; flapwing sweep collect {d} gathers what has ended");
         return Ok(());
     }
-    if !status.success() {
-        tell!("Slurm job {id} ended with {status}: {}", tell_lines(&errors, status));
+    let c = collect(dir)?;
+    c.report(dir)?;
+    if c.pending > 0 || !status.success() {
+        let said = if errors.trim().is_empty() { String::new() } else { format!(" ({})", tell_lines(&errors, status)) };
+        bail!(
+            "Slurm job {id} ended ({status}){said} with {} of {} points not complete (cancelled, timed out or killed: \
+             their log.txt says which); the same sweep again submits them",
+            c.pending,
+            c.rows
+        );
     }
-    collect(dir)?.report(dir)
+    Ok(())
 }

@@ -16,16 +16,22 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw as markers rather than a line.
     pub markers: bool,
+    /// Draw a marker at each point on the line too.
+    pub dots: bool,
 }
 
 impl Series {
     /// A line.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, markers: false }
+        Self { name: name.into(), points, markers: false, dots: false }
+    }
+    /// A line with a marker at each point (samples, not a curve).
+    pub fn line_with_dots(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self { name: name.into(), points, markers: false, dots: true }
     }
     /// Markers.
     pub fn markers(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, markers: true }
+        Self { name: name.into(), points, markers: true, dots: false }
     }
 }
 
@@ -102,8 +108,24 @@ pub fn figure(path: &Path, panels: &[Panel], cols: usize, panel_size: (u32, u32)
             for (k, s) in panel.series.iter().enumerate() {
                 let c = COLOURS[k % COLOURS.len()];
                 let pts = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
+                if s.dots {
+                    chart
+                        .draw_series(pts.clone().map(|p| Circle::new(p, 4, c.filled())))
+                        .map_err(|e| anyhow!("plot: {e}"))?;
+                }
                 let drawn = if s.markers {
                     chart.draw_series(pts.map(|p| Circle::new(p, 3, c.filled())))
+                } else if s.dots {
+                    // Samples: a missing one (not finite) leaves a gap in the line.
+                    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+                    for &(x, y) in &s.points {
+                        match runs.last_mut() {
+                            Some(run) if x.is_finite() && y.is_finite() => run.push((x, y)),
+                            _ => runs.push(Vec::new()),
+                        }
+                    }
+                    let segments = runs.into_iter().filter(|r| r.len() > 1);
+                    chart.draw_series(segments.map(|r| PathElement::new(r, c.stroke_width(2))))
                 } else {
                     chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))
                 };

@@ -333,7 +333,29 @@ fn recover(target: &Path) {
 /// Whether `PID-N` (the tail of a name [`unique_beside`] made) names a process that
 /// has ended.
 fn left_by_ended_run(tail: &str) -> bool {
-    tail.split('-').next().and_then(|p| p.parse::<u32>().ok()).is_some_and(gone)
+    let mut parts = tail.split('-');
+    let pid = parts.next().and_then(|p| p.parse::<u32>().ok());
+    // A name with another machine's tag (a sweep folder shared by a cluster's nodes)
+    // is of a process this machine cannot see: left alone.
+    let here = match parts.nth(1) {
+        Some(tag) => Some(tag) == host_tag().as_deref(),
+        None => true,
+    };
+    here && pid.is_some_and(gone)
+}
+
+/// A tag of this machine's host name (`h` and 8 hex digits of its FNV-1a hash), in the
+/// private folders' names, so that a folder on a file system shared by several machines
+/// is cleaned up only by the machine whose process made it. `None` where the name
+/// cannot be read (then names carry no tag).
+fn host_tag() -> Option<String> {
+    static TAG: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    TAG.get_or_init(|| {
+        let name = std::fs::read_to_string("/proc/sys/kernel/hostname").ok()?;
+        let hash = name.trim().bytes().fold(0x811c_9dc5_u32, |h, b| (h ^ u32::from(b)).wrapping_mul(0x0100_0193));
+        Some(format!("h{hash:08x}"))
+    })
+    .clone()
 }
 
 /// Whether process `pid` has ended (false where that cannot be told).
@@ -401,7 +423,8 @@ fn parent_of(target: &Path) -> PathBuf {
 fn unique_beside(target: &Path, what: &str) -> PathBuf {
     let name = target.file_name().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    parent_of(target).join(format!(".{name}.{what}-{}-{n}", std::process::id()))
+    let tag = host_tag().map_or_else(String::new, |t| format!("-{t}"));
+    parent_of(target).join(format!(".{name}.{what}-{}-{n}{tag}", std::process::id()))
 }
 
 fn unregister(tmp: &Path) {
@@ -550,6 +573,24 @@ mod tests {
         std::fs::create_dir(root.path().join(format!(".c-001.tmp-{dead}-2"))).expect("stale");
         let run = RunDir::fresh(root.path(), Path::new("c.toml"), "").expect("fresh");
         assert_eq!(run.target(), root.path().join("c-001"), "the number is free again");
+    }
+
+    /// A private folder made on another machine (a folder shared by a cluster's nodes)
+    /// is left alone: its process cannot be seen from here. One of this machine's goes.
+    #[test]
+    fn another_machines_private_folder_is_left_alone() {
+        let Some(here) = host_tag() else { return };
+        let root = tempfile::tempdir().expect("tempdir");
+        let dead = 4_194_399;
+        let other = if here == "h00000000" { "h00000001" } else { "h00000000" };
+        let theirs = root.path().join(format!(".out.tmp-{dead}-0-{other}"));
+        let ours = root.path().join(format!(".out.tmp-{dead}-1-{here}"));
+        std::fs::create_dir(&theirs).expect("theirs");
+        std::fs::create_dir(&ours).expect("ours");
+        let run = RunDir::at(&root.path().join("out"), false).expect("a run");
+        assert!(run.path().file_name().expect("name").to_string_lossy().ends_with(&here), "names carry the tag");
+        assert!(theirs.exists(), "another machine's folder is kept");
+        assert!(!ours.exists(), "this machine's dead run's folder is removed");
     }
 
     #[test]

@@ -32,13 +32,31 @@ pub fn draw(m: &Manifest, rows: &[Row], dir: &Path) -> Result<(Vec<String>, Vec<
     let mut figures = Vec::new();
     let mut notes = Vec::new();
     let label = |a: usize| m.axes[a].clone();
-    if m.axes.len() == 2 && m.combine == "product" && numeric.iter().all(Option::is_some) {
-        let xs = distinct(numeric[0].as_ref().context("numbers")?);
-        let ys = distinct(numeric[1].as_ref().context("numbers")?);
+    // The axes whose value changes from point to point (a product's other axes are
+    // constant over the sweep).
+    let varying: Vec<usize> =
+        (0..m.axes.len()).filter(|&a| rows.iter().any(|r| r.values[a] != rows[0].values[a])).collect();
+    let numbers = |a: usize| numeric[a].as_ref();
+    if rows.len() < 2 || varying.is_empty() {
+        notes.push("No figure: the sweep has a single point.".to_string());
+    } else if m.combine == "product" && varying.len() == 2 && varying.iter().all(|&a| numbers(a).is_some()) {
+        let (a, b) = (varying[0], varying[1]);
+        let xs = distinct(numbers(a).context("numbers")?);
+        let ys = distinct(numbers(b).context("numbers")?);
         match (xs, ys) {
-            (Some(xs), Some(ys)) if xs.len() >= 2 && ys.len() >= 2 && xs.len() * ys.len() == rows.len() => {
+            (Some(xs), Some(ys)) => {
+                // Each cell's point, found by its two values.
+                let mut cells: Vec<Vec<Option<&Row>>> = vec![vec![None; ys.len()]; xs.len()];
+                for r in rows {
+                    let (x, y) = (r.values[a].parse::<f64>().ok(), r.values[b].parse::<f64>().ok());
+                    let i = xs.iter().position(|v| Some(*v) == x);
+                    let j = ys.iter().position(|v| Some(*v) == y);
+                    if let (Some(i), Some(j)) = (i, j) {
+                        cells[i][j] = Some(r);
+                    }
+                }
                 let qs = quantities(optimize);
-                heat_maps(&dir.join("maps.png"), &qs, rows, (&xs, &ys), (&label(0), &label(1)))?;
+                heat_maps(&dir.join("maps.png"), &qs, &cells, (&xs, &ys), (&label(a), &label(b)))?;
                 figures.push("maps.png".to_string());
                 notes.push(
                     "In maps.png a dot marks each point, white lines are contours at the colour bar's marks, and a grey \
@@ -46,22 +64,25 @@ pub fn draw(m: &Manifest, rows: &[Row], dir: &Path) -> Result<(Vec<String>, Vec<
                         .to_string(),
                 );
             }
-            _ => notes.push(
-                "No heat map: each axis needs two or more values, in increasing or decreasing order, without repeats."
-                    .to_string(),
-            ),
+            _ => notes.push("No heat map: an axis's values are not in increasing or decreasing order.".to_string()),
         }
-    } else if (m.axes.len() == 1 || m.combine == "zip") && numeric[0].is_some() && rows.len() >= 2 {
-        let xs = numeric[0].as_ref().context("numbers")?;
+    } else if let Some(&a) = varying.iter().find(|&&a| numbers(a).is_some())
+        && (varying.len() == 1 || m.combine == "zip")
+    {
+        // The means against the (first numeric) varying axis, in its order; a point
+        // without a value leaves a gap.
+        let xs = numbers(a).context("numbers")?;
+        let mut order: Vec<usize> = (0..rows.len()).collect();
+        order.sort_by(|p, q| xs[*p].total_cmp(&xs[*q]));
         let panels: Vec<Panel> = quantities(optimize)
             .into_iter()
             .map(|(title, _, get)| Panel {
                 title: title.to_string(),
-                x_label: label(0),
+                x_label: label(a),
                 y_label: title.to_string(),
-                series: vec![Series::line(
+                series: vec![Series::line_with_dots(
                     title,
-                    xs.iter().zip(rows).map(|(x, r)| (*x, get(r).unwrap_or(f64::NAN))).collect(),
+                    order.iter().map(|&k| (xs[k], get(&rows[k]).unwrap_or(f64::NAN))).collect(),
                 )],
             })
             .collect();
@@ -69,9 +90,11 @@ pub fn draw(m: &Manifest, rows: &[Row], dir: &Path) -> Result<(Vec<String>, Vec<
         figures.push("lines.png".to_string());
     } else {
         notes.push(format!(
-            "No map: maps are drawn for one numeric axis, a zip, or a product of two numeric axes; this sweep has {} axes ({}).",
-            m.axes.len(),
-            m.combine
+            "No figure: maps are drawn for a product of two numeric axes, lines for one numeric axis or a zip; \
+             this sweep varies {} axes ({}), {} of them numeric.",
+            varying.len(),
+            m.combine,
+            varying.iter().filter(|&&a| numbers(a).is_some()).count()
         ));
     }
     if optimize && rows.len() >= 2 {
@@ -183,7 +206,7 @@ fn contour(v: &[Vec<f64>], xs: &[f64], ys: &[f64], level: f64) -> Vec<[(f64, f64
 fn heat_maps(
     path: &Path,
     qs: &[Quantity],
-    rows: &[Row],
+    cells: &[Vec<Option<&Row>>],
     (xs, ys): (&[f64], &[f64]),
     (xl, yl): (&str, &str),
 ) -> Result<()> {
@@ -199,7 +222,7 @@ fn heat_maps(
         for ((title, _, get), area) in qs.iter().zip(root.split_evenly((nrows, cols))) {
             // v[i][j]: axis 0's i-th value, axis 1's j-th (a product: axis 1 fastest).
             let v: Vec<Vec<f64>> = (0..xs.len())
-                .map(|i| (0..ys.len()).map(|j| get(&rows[i * ys.len() + j]).unwrap_or(f64::NAN)).collect())
+                .map(|i| (0..ys.len()).map(|j| cells[i][j].and_then(get).unwrap_or(f64::NAN)).collect())
                 .collect();
             let finite = v.iter().flatten().copied().filter(|x| x.is_finite());
             let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));

@@ -119,6 +119,8 @@ pub struct Spec {
     pub args: Vec<String>,
     /// The axes, in the file's order.
     pub axes: Vec<Axis>,
+    /// A title for `results.md`.
+    pub title: Option<String>,
 }
 
 /// One point of a sweep.
@@ -176,6 +178,9 @@ impl Spec {
         let folder = path.parent().unwrap_or(Path::new(""));
         Self::from_toml_str(&text, path, |base| {
             let at = folder.join(base);
+            if at.is_dir() {
+                return Err(format!("{} is a folder, not a case file", at.display()));
+            }
             if at.is_file() {
                 let text = std::fs::read_to_string(&at).map_err(|e| format!("{}: cannot read: {e}", at.display()))?;
                 return Ok((at.display().to_string(), text));
@@ -203,10 +208,9 @@ impl Spec {
         let name = file.display().to_string();
         let invalid = |key: &str, reason: String| SweepError::Invalid { file: name.clone(), key: key.into(), reason };
         let raw: Raw = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(1);
+            let line = e.span().map(|s| crate::case::line_of(text, s.start)).unwrap_or(1);
             invalid(&format!("line {line}"), crate::case::shape::cut(&e.message().trim().replace('\n', " "), 300))
         })?;
-        let _ = raw.title;
         let command = match raw.command.as_deref().unwrap_or("simulate") {
             "simulate" => Command::Simulate,
             "optimize" => Command::Optimize,
@@ -233,10 +237,25 @@ impl Spec {
                 "no axis; give at least one, e.g. \"flight.reduced_frequency\" = [0.25, 0.5]".into(),
             ));
         }
-        let mut axes = Vec::new();
+        let mut axes: Vec<Axis> = Vec::new();
         for (key, value) in &raw.axes {
             let at = format!("axes.{key:?}");
+            let inside = |a: &str, b: &str| a.starts_with(&format!("{b}."));
+            if let Some(a) = axes.iter().find(|a| inside(key, &a.key) || inside(&a.key, key)) {
+                return Err(invalid(
+                    &at,
+                    format!("overlaps the axis {:?} (one sets a key inside the other's table)", a.key),
+                ));
+            }
             let values = axis_values(value).map_err(|reason| invalid(&at, reason))?;
+            if combine == Combine::Product
+                && let Some((i, v)) = values.iter().enumerate().find(|(i, v)| values[..*i].contains(v))
+            {
+                return Err(invalid(
+                    &format!("{at}[{i}]"),
+                    format!("{} is given twice; a product's axis has each value once", value_text(v)),
+                ));
+            }
             axes.push(Axis { key: key.clone(), values });
         }
         if combine == Combine::Zip
@@ -257,10 +276,13 @@ impl Spec {
             Combine::Product => axes.iter().try_fold(1usize, |n, a| n.checked_mul(a.values.len())),
         };
         if count.is_none_or(|n| n > MAX_POINTS) {
-            return Err(invalid("axes", format!("more than {MAX_POINTS} points, more than a sweep may have")));
+            let n: f64 = axes.iter().map(|a| a.values.len() as f64).product();
+            return Err(invalid("axes", format!("{n:.3e} points, more than the {MAX_POINTS} a sweep may have")));
         }
         let (base_name, base_text) = base(&raw.base).map_err(|reason| invalid("base", reason))?;
-        Ok(Self { file: file.to_path_buf(), base_name, base_text, command, combine, args: raw.args, axes })
+        Case::from_toml_str(&base_text, &base_name, &[]).map_err(|e| invalid("base", e.to_string()))?;
+        let title = raw.title;
+        Ok(Self { file: file.to_path_buf(), base_name, base_text, command, combine, args: raw.args, axes, title })
     }
 
     /// How many points the sweep has.
@@ -336,12 +358,8 @@ impl Spec {
 
     /// `key = value, key = value` for a point's values.
     pub fn describe(&self, values: &[toml::Value]) -> String {
-        self.axes
-            .iter()
-            .zip(values)
-            .map(|(a, v)| format!("{} = {}", a.key, value_text(v)))
-            .collect::<Vec<_>>()
-            .join(", ")
+        let text = self.axes.iter().zip(values).map(|(a, v)| format!("{} = {}", a.key, value_text(v)));
+        text.collect::<Vec<_>>().join(", ").replace('\r', "\\r").replace('\n', "\\n")
     }
 
     /// A point's `case.toml`: a comment naming the sweep and the point, then the whole
@@ -375,6 +393,7 @@ fn axis_values(value: &toml::Value) -> Result<Vec<toml::Value>, String> {
                 None => Err(format!("{k}: missing (a range is {{ from, to, count }})")),
             };
             let (from, to) = (number("from")?, number("to")?);
+            let whole = |k: &str| matches!(t.get(k), Some(toml::Value::Integer(_)));
             let count = match t.get("count") {
                 Some(toml::Value::Integer(n)) if (1..=MAX_COUNT).contains(n) => *n as usize,
                 Some(v) => {
@@ -384,6 +403,18 @@ fn axis_values(value: &toml::Value) -> Result<Vec<toml::Value>, String> {
             };
             if count == 1 && from != to {
                 return Err("count: 1 value cannot go from `from` to a different `to`; give count = 2 or more".into());
+            }
+            // Whole numbers at both ends give whole numbers (mesh.chordwise = { from = 4,
+            // to = 8, count = 3 } is 4, 6, 8), where the spacing is whole.
+            if whole("from") && whole("to") {
+                let step = if count > 1 { (to - from) / (count - 1) as f64 } else { 0.0 };
+                if step.fract() != 0.0 {
+                    return Err(format!(
+                        "whole numbers from {from} to {to} in {count} values are {step} apart, not whole; \
+                         choose count so that (to - from) / (count - 1) is whole, or write from and to as decimals"
+                    ));
+                }
+                return Ok((0..count).map(|i| toml::Value::Integer((from + step * i as f64) as i64)).collect());
             }
             Ok((0..count)
                 .map(|i| {

@@ -23,6 +23,9 @@ pub struct Manifest {
     pub args: Vec<String>,
     /// The axes' keys, in order.
     pub axes: Vec<String>,
+    /// The sweep file's title, if it has one.
+    #[serde(default)]
+    pub title: Option<String>,
     /// Every point: its index and its values as TOML text.
     pub points: Vec<ManifestPoint>,
 }
@@ -84,6 +87,9 @@ pub enum State {
     /// An optimization interrupted before its end: its folder holds the best design so
     /// far (a rerun replaces it).
     Interrupted,
+    /// Its result folder is there but its numbers cannot be read (a file deleted or
+    /// damaged by hand): the reason. A rerun replaces it.
+    Damaged(String),
     /// Not run, running, or killed before its end.
     Pending,
 }
@@ -93,7 +99,7 @@ impl State {
     pub fn word(&self) -> &'static str {
         match self {
             State::Done => "done",
-            State::Failed(_) => "failed",
+            State::Failed(_) | State::Damaged(_) => "failed",
             State::Interrupted => "interrupted",
             State::Pending => "pending",
         }
@@ -109,17 +115,33 @@ pub fn point_dir(dir: &Path, index: usize) -> PathBuf {
 pub fn state(dir: &Path, command: Command) -> State {
     let result = dir.join("result");
     if result.join(crate::output::run_dir::FILES).is_file() {
-        if command == Command::Optimize
-            && read_json(&result.join("summary.json")).is_ok_and(|j| j["status"] == "interrupted")
-        {
-            return State::Interrupted;
-        }
-        return State::Done;
+        let file = result.join(command.result_file());
+        return match read_json(&file).and_then(|j| numbers(&j, command).map(|n| (j, n))) {
+            Err(e) => State::Damaged(format!("{e}; the sweep again replaces it")),
+            Ok((j, _)) if command == Command::Optimize && j["status"] == "interrupted" => State::Interrupted,
+            Ok(_) => State::Done,
+        };
     }
     match read_json(&dir.join("failed.json")) {
         Ok(j) => State::Failed(j["error"].as_str().unwrap_or("no reason recorded").to_string()),
         Err(_) => State::Pending,
     }
+}
+
+/// The means a complete result holds (for `optimize` the start's), or which is missing.
+fn numbers(j: &serde_json::Value, command: Command) -> Result<[f64; 3], String> {
+    let at = |v: &serde_json::Value, k: &str| {
+        v[k].as_f64().ok_or_else(|| format!("{}: {k} is not a number", command.result_file()))
+    };
+    let v = match command {
+        Command::Simulate => [at(j, "CL")?, at(j, "CT")?, at(j, "CP")?],
+        Command::Optimize => [at(&j["baseline"], "CL")?, at(&j["baseline"], "CT")?, at(j, "CL")?],
+        Command::Gradient => {
+            let f = &j["functions"];
+            [at(&f["CL"], "value")?, at(&f["CT"], "value")?, at(&f["CP"], "value")?]
+        }
+    };
+    Ok(v)
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value, String> {
@@ -169,13 +191,7 @@ fn row(dir: &Path, p: &ManifestPoint, command: Command) -> Row {
         return r;
     }
     let file = dir.join("result").join(command.result_file());
-    let j = match read_json(&file) {
-        Ok(j) => j,
-        Err(e) => {
-            r.state = State::Failed(e);
-            return r;
-        }
-    };
+    let Ok(j) = read_json(&file) else { return r };
     let f = |v: &serde_json::Value| v.as_f64();
     r.seconds = f(&j["seconds"]);
     match command {
@@ -225,7 +241,7 @@ pub fn csv(m: &Manifest, rows: &[Row]) -> Result<Vec<u8>, csv::Error> {
         rec.push(exact(r.seconds));
         rec.push(r.state.word().into());
         rec.push(match &r.state {
-            State::Failed(e) => e.clone(),
+            State::Failed(e) | State::Damaged(e) => e.clone(),
             _ => String::new(),
         });
         w.write_record(&rec)?;
@@ -245,7 +261,8 @@ pub fn markdown(m: &Manifest, rows: &[Row], figures: &[String], notes: &[String]
     let optimize = m.command().is_some_and(|c| c == Command::Optimize);
     let (done, failed, interrupted, pending) = counts(rows);
     let mut md = format!(
-        "# Sweep {} ({}, {} points)\n\n{done} done, {failed} failed, {interrupted} interrupted, {pending} pending.\n\n",
+        "# {}\n\nSweep {} ({}, {} points): {done} done, {failed} failed, {interrupted} interrupted, {pending} pending.\n\n",
+        m.title.clone().unwrap_or_else(|| format!("Sweep {}", m.spec)),
         m.spec,
         m.command,
         rows.len()
@@ -261,7 +278,7 @@ pub fn markdown(m: &Manifest, rows: &[Row], figures: &[String], notes: &[String]
     let four = |v: Option<f64>| v.map_or_else(|| "—".to_string(), |x| format!("{x:.4}"));
     for r in rows {
         let mut cells = vec![folder(r.point)];
-        cells.extend(r.values.iter().cloned());
+        cells.extend(r.values.iter().map(|v| v.replace('|', "\\|")));
         cells.extend(r.means.unwrap_or_default().map(four));
         if optimize {
             cells.extend(r.optimum.unwrap_or_default().map(four));
@@ -272,7 +289,7 @@ pub fn markdown(m: &Manifest, rows: &[Row], figures: &[String], notes: &[String]
         md.push_str(&format!("| {} |\n", cells.join(" | ")));
     }
     for r in rows {
-        if let State::Failed(e) = &r.state {
+        if let State::Failed(e) | State::Damaged(e) = &r.state {
             md.push_str(&format!("\nPoint {} failed: {e}\n", folder(r.point)));
         }
     }

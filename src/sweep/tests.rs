@@ -61,6 +61,14 @@ combine = "zip"
 }
 
 #[test]
+fn a_range_of_whole_numbers_is_whole() {
+    let s = spec("base = \"paper-k0.75\"\n[axes]\n\"mesh.chordwise\" = { from = 4, to = 8, count = 3 }\n").unwrap();
+    let p = s.points().expect("whole numbers for an integer key");
+    let v: Vec<String> = p.iter().map(|p| s.describe(&p.values)).collect();
+    assert_eq!(v, ["mesh.chordwise = 4", "mesh.chordwise = 6", "mesh.chordwise = 8"]);
+}
+
+#[test]
 fn a_range_ends_exactly_at_to() {
     let v =
         axis_values(&toml::from_str::<toml::Table>("r = { from = 0.1, to = 0.7, count = 7 }").unwrap()["r"]).unwrap();
@@ -99,11 +107,21 @@ fn bad_sweeps_are_refused_naming_the_key() {
     let e = err("base = \"paper-k0.75\"\ncombine = \"zip\"\n[axes]\na = [1, 2]\nb = [1]\n");
     assert!(e.starts_with("map.toml: axes.\"b\": has 1 values"), "{e}");
     let e = err(
-        "base = \"paper-k0.75\"\n[axes]\na = { from = 0, to = 1, count = 10000 }\nb = { from = 0, to = 1, count = 10000 }\n",
+        "base = \"paper-k0.75\"\n[axes]\na = { from = 0.0, to = 1.0, count = 10000 }\nb = { from = 0.0, to = 1.0, count = 10000 }\n",
     );
-    assert!(e.contains("more than 100000 points"), "{e}");
+    assert!(e.contains("1.000e8 points, more than the 100000"), "{e}");
     let e = err("base = \"paper-k0.75\"\n[axes = 3\n");
     assert!(e.starts_with("map.toml: line 2: "), "{e}");
+    let e = err("base = \"paper-k0.75\"\ncomand = 1\n[axes]\na = [1]\n");
+    assert!(e.starts_with("map.toml: line 2: "), "the line of the unknown key: {e}");
+    let e = err(
+        "base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = [0.5]\nflight = [{ reduced_frequency = 0.3 }]\n",
+    );
+    assert!(e.starts_with("map.toml: axes.\"flight\": overlaps the axis \"flight.reduced_frequency\""), "{e}");
+    let e = err("base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = [0.5, 0.75, 0.5]\n");
+    assert!(e.starts_with("map.toml: axes.\"flight.reduced_frequency\"[2]: 0.5 is given twice"), "{e}");
+    let e = err("base = \"paper-k0.75\"\n[axes]\n\"mesh.chordwise\" = { from = 4, to = 8, count = 4 }\n");
+    assert!(e.contains("not whole"), "{e}");
 }
 
 /// Each value is valid alone, the combination is not: named by its point.

@@ -5,7 +5,7 @@
 mod commands;
 
 use clap::{Parser, Subcommand};
-use commands::{check, gradient, optimize, simulate, study, sweep, window};
+use commands::{check, converge, gradient, optimize, simulate, study, sweep, window};
 
 /// Unsteady vortex-lattice workbench for flapping-wing design.
 #[derive(Parser)]
@@ -26,6 +26,9 @@ enum Command {
     /// Run a table of the paper (row 1 simulated, rows 2–6 optimized, each warm-started
     /// from the optima before it) and write table.csv and table.md beside the paper's.
     Study(study::Args),
+    /// Run a case at two or three resolutions (panels and time step refined together)
+    /// and extrapolate its means to zero spacing, with an error estimate for each.
+    Converge(converge::Args),
     /// Validate a case and print its resolved parameters.
     Check(check::Args),
     /// Open the workbench window on a case (default: the paper's k = 0.75 case).
@@ -58,6 +61,7 @@ fn dispatch(command: Option<Command>) -> anyhow::Result<()> {
         Some(Command::Cases) => commands::list_cases(),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Check(args)) => check::run(args),
+        Some(Command::Converge(args)) => converge::run(args),
         Some(Command::Study(args)) => study::run(args),
         Some(Command::Optimize(args)) => optimize::run(args),
         Some(Command::Gradient(args)) => gradient::run(args),

@@ -494,3 +494,65 @@ fn every_kernel_variant_gives_the_same_bits() {
     assert!(generic["functions"]["efficiency"]["gradient"].as_array().is_some_and(|g| g.len() == 28));
     assert_eq!(generic, best, "the generic and the dispatched tangent kernels differ");
 }
+
+fn json_at(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .expect("json")
+}
+
+/// `converge` runs each level as `simulate` would with the refined sizes, and its
+/// two-level extrapolation is F = f₂ + (f₂ − f₁)·h₂/(h₁ − h₂) (order 1 assumed).
+#[test]
+fn converge_extrapolates_the_means_of_refined_runs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    let o = flapwing(&["converge", "paper-k0.75", "--levels", "1,1.5", "--out", "cv"], root);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("9x15/60") && out.contains("extrapolated"), "{out}");
+    let s = json_at(&root.join("cv/summary.json"));
+    let sets = ["mesh.chordwise=9", "mesh.spanwise=15", "time.steps_per_period=60"];
+    let mut args = vec!["simulate", "paper-k0.75", "--out", "fine"];
+    for set in &sets {
+        args.extend(["--set", set]);
+    }
+    let o = flapwing(&args, root);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fine = json_at(&root.join("fine/summary.json"));
+    for key in ["CL", "CT", "CP"] {
+        let (f1, f2) = (s["levels"][0][key].as_f64().expect(key), s["levels"][1][key].as_f64().expect(key));
+        assert_eq!(f2.to_bits(), fine[key].as_f64().expect(key).to_bits(), "{key}: the level is simulate's run");
+        let e = &s["extrapolated"][key];
+        let (h1, h2) = (1.0, 1.0 / 1.5);
+        let want = f2 + (f2 - f1) * h2 / (h1 - h2);
+        // Rounding of the two formulas' operations only.
+        assert!((e["value"].as_f64().expect("value") - want).abs() < 1e-12, "{key}: {e}");
+        assert_eq!(e["order_assumed"], true);
+        assert!((e["error_of_finest"].as_f64().expect("error") - (f2 - want).abs()).abs() < 1e-12);
+    }
+    assert!(root.join("cv/converge.csv").is_file());
+    // Levels that do not give whole counts are refused before any run.
+    let o = flapwing(&["converge", "paper-k0.75", "--levels", "1,1.3", "--out", "bad"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1.3 times 6 x 10 panels and 40 steps a period is not whole"));
+    assert!(!root.join("bad").exists());
+}
+
+/// `study --set` changes every row's case, says so in table.md, and is checked first.
+#[test]
+fn study_set_changes_every_row() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    let o = flapwing(&["study", "table3", "--rows", "1", "--set", "time.periods=1.5", "--out", "st"], root);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(root.join("st/table.md")).expect("table.md");
+    assert!(md.contains("Every row's case with `--set time.periods=1.5`."), "{md}");
+    let o = flapwing(&["simulate", "table3-row1", "--set", "time.periods=1.5", "--out", "one"], root);
+    assert!(o.status.success());
+    let eta = json_at(&root.join("one/summary.json"))["efficiency"].as_f64().expect("eta");
+    assert!(md.contains(&format!("| {eta:.4} |")), "row 1 is the case with the set: {eta:.4} in {md}");
+    let o = flapwing(&["study", "table3", "--rows", "1,2", "--set", "mesh.chordwise=abc", "--out", "bad"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("mesh.chordwise: invalid type"));
+    assert!(!root.join("bad").exists(), "refused before any row");
+}

@@ -19,6 +19,7 @@ macro_rules! say {
 }
 
 pub mod check;
+pub mod converge;
 pub mod gradient;
 pub mod interrupt;
 pub mod optimize;

@@ -23,6 +23,10 @@ pub struct Args {
     /// Rows to run, in order.
     #[arg(long, default_value = "1,2,3,4,5,6")]
     rows: String,
+    /// Override a key of every row's case by its dotted path (repeatable), e.g. a finer
+    /// resolution: --set mesh.chordwise=12 --set mesh.spanwise=20 --set time.steps_per_period=80.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Output folder (default: a fresh runs/<table>-study-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -32,7 +36,7 @@ pub struct Args {
 }
 
 /// Run the table's rows ([`study`]); print each row's one-line summary.
-pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
+pub fn run(Args { table, max_iter, rows, set, out, force }: Args) -> Result<()> {
     let t = match table.as_str() {
         "table2" => 2,
         "table3" => 3,
@@ -52,9 +56,15 @@ pub fn run(Args { table, max_iter, rows, out, force }: Args) -> Result<()> {
             k + 1
         );
     }
+    // `--set` is checked on every row's case before anything is written.
+    for &r in &rows {
+        if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
+            Case::from_toml_str(text, &format!("assets/cases/table{t}-row{r}.toml"), &set)?;
+        }
+    }
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
     interrupt::polled();
-    let done = study(t, max_iter, &rows, run.path(), run.target());
+    let done = study(t, max_iter, &rows, &set, run.path(), run.target());
     // A study that failed or was interrupted keeps the rows it finished.
     let dir = run.commit()?;
     let interrupted = || Interrupted(format!(": the rows so far are in {}", dir.join("table.md").display())).into();
@@ -135,7 +145,14 @@ pub struct StudyRow {
 /// `dir/rowN/…`, then `dir/table.csv` and `dir/table.md` (`dir` is the folder that
 /// will be `target`). An interrupt ends the row it is in (its best design so far
 /// kept) and the study with it.
-pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path) -> Result<Vec<StudyRow>> {
+pub fn study(
+    table: u8,
+    max_iter: u32,
+    rows: &[usize],
+    set: &[String],
+    dir: &Path,
+    target: &Path,
+) -> Result<Vec<StudyRow>> {
     let paper = paper_efficiency(table).with_context(|| format!("study table{table}: only table2 and table3 exist"))?;
     let mut done: Vec<StudyRow> = Vec::new();
     let mut optima: Vec<Case> = Vec::new();
@@ -152,7 +169,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
         let path = PathBuf::from(format!("assets/cases/table{table}-row{r}.toml"));
         let text = flapwing::cases::shipped(&format!("table{table}-row{r}"))
             .with_context(|| format!("{}: not a shipped case", path.display()))?;
-        let mut case = Case::from_toml_str(text, &path.display().to_string(), &[])?;
+        let mut case = Case::from_toml_str(text, &path.display().to_string(), set)?;
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
         let row = format!("row{r}");
         let row_dir = dir.join(&row);
@@ -203,7 +220,7 @@ pub fn study(table: u8, max_iter: u32, rows: &[usize], dir: &Path, target: &Path
             );
         }
         done.push(row);
-        write_table(table, &done, dir, target)?;
+        write_table(table, &done, set, dir, target)?;
     }
     let failed: Vec<String> = done.iter().filter(|r| r.error.is_some()).map(|r| r.row.to_string()).collect();
     if !failed.is_empty() {
@@ -285,7 +302,7 @@ fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow:
 }
 
 /// `table.csv` and `table.md`: the rows so far beside the paper's.
-fn write_table(table: u8, rows: &[StudyRow], dir: &Path, target: &Path) -> Result<()> {
+fn write_table(table: u8, rows: &[StudyRow], set: &[String], dir: &Path, target: &Path) -> Result<()> {
     let paper_base = paper_efficiency(table).map_or(f64::NAN, |p| p[0]);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
@@ -357,6 +374,9 @@ fn write_table(table: u8, rows: &[StudyRow], dir: &Path, target: &Path) -> Resul
             r.simulations,
             r.seconds
         ));
+    }
+    if !set.is_empty() {
+        md.push_str(&format!("\nEvery row's case with `--set {}`.\n", set.join(" --set ")));
     }
     for r in rows {
         if let Some(e) = &r.error {

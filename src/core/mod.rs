@@ -33,6 +33,7 @@ pub mod modes;
 pub mod optimize;
 pub mod params;
 pub mod real;
+pub mod richardson;
 pub mod sanity;
 pub mod schedule;
 pub mod sensitivity;

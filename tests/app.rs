@@ -131,7 +131,7 @@ fn the_export_is_a_whole_folder_and_never_overwrites_one() {
     for (k, expected) in [frames.clone(), dir.path().join("frames-001")].into_iter().enumerate() {
         // The button, then its shortcut (Ctrl+E).
         if k == 0 {
-            h.get_by_label("Export last cycle as PNG").click();
+            h.get_by_label("Export last cycle (PNG + GIF)").click();
         } else {
             h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::E);
         }
@@ -148,6 +148,11 @@ fn the_export_is_a_whole_folder_and_never_overwrites_one() {
             .collect();
         // The case has 12 steps a period: one frame each.
         assert_eq!(files.iter().filter(|f| f.ends_with(".png")).count(), 12, "{files:?}");
+        // And the same frames as one looping animation.
+        use image::AnimationDecoder;
+        let gif = std::fs::File::open(expected.join("animation.gif")).expect("animation.gif");
+        let decoder = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(gif)).expect("a GIF");
+        assert_eq!(decoder.into_frames().collect_frames().expect("frames").len(), 12);
     }
     let left: Vec<String> = std::fs::read_dir(dir.path())
         .expect("read")

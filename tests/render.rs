@@ -196,6 +196,60 @@ fn render_cli_writes_frames_and_a_manifest() {
     assert!(wakes.windows(2).all(|w| w[1] > w[0]), "{wakes:?}");
 }
 
+/// `--gif`: every frame in a looping animation, each shown for the case's time
+/// between frames, and close to its PNG (256 colours).
+#[test]
+fn render_cli_writes_an_animated_gif() {
+    use image::AnimationDecoder;
+    if !common::has_adapter("render_cli_writes_an_animated_gif") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let case = dir.path().join("coarse.toml");
+    std::fs::write(&case, coarse().to_toml_string()).expect("write case");
+    let out = dir.path().join("frames");
+    let o = flapwing(&[
+        "render",
+        case.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--size",
+        "320x200",
+        "--every",
+        "4",
+        "--gif",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).expect("manifest")).expect("json");
+    assert_eq!(manifest["animation"], "animation.gif");
+    // Four steps of Δt = T / steps_per_period, T = 2π c / (2 U k).
+    let c = &manifest["case"];
+    let k = c["flight"]["reduced_frequency"].as_f64().expect("k");
+    let (u, chord) = (c["flight"]["speed_m_s"].as_f64().expect("U"), c["wing"]["chord_m"].as_f64().expect("c"));
+    let spp = c["time"]["steps_per_period"].as_f64().expect("steps");
+    let dt_ms = 2.0 * std::f64::consts::PI * chord / (2.0 * u * k) / spp * 1000.0;
+    let delay = manifest["frame_delay_ms"].as_u64().expect("delay");
+    assert_eq!(delay, (4.0 * dt_ms).round().clamp(20.0, 1000.0) as u64);
+    let file = std::fs::File::open(out.join("animation.gif")).expect("animation.gif");
+    let gif = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(file)).expect("a GIF");
+    let frames = gif.into_frames().collect_frames().expect("frames");
+    let pngs = manifest["frames"].as_array().expect("frames");
+    assert_eq!(frames.len(), pngs.len(), "every frame");
+    for (f, p) in frames.iter().zip(pngs) {
+        let (n, d) = f.delay().numer_denom_ms();
+        // GIF delays are in hundredths of a second.
+        assert!((f64::from(n) / f64::from(d) - delay as f64).abs() <= 5.0, "{n}/{d} ms against {delay}");
+        let png = image::open(out.join(p["file"].as_str().expect("file"))).expect("png").to_rgba8();
+        let gif = f.buffer();
+        assert_eq!(gif.dimensions(), png.dimensions());
+        // 256 colours of a frame that has few: a small mean difference per channel.
+        let diff: u64 = gif.as_raw().iter().zip(png.as_raw()).map(|(a, b)| u64::from(a.abs_diff(*b))).sum();
+        let mean = diff as f64 / gif.as_raw().len() as f64;
+        assert!(mean < 3.0, "mean difference {mean} of 255");
+    }
+}
+
 #[test]
 fn render_cli_rejects_bad_options_with_one_line() {
     let case = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");

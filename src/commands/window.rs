@@ -59,6 +59,10 @@ pub struct RenderArgs {
     /// AZIMUTH,ELEVATION,DISTANCE (deg, deg, root chords); default: fitted to the wake.
     #[arg(long)]
     camera: Option<String>,
+    /// Also write the frames as an animated, looping animation.gif (each frame shown
+    /// for the case's time between frames, K steps of Δt, within 20 ms to 1 s).
+    #[arg(long)]
+    gif: bool,
 }
 
 #[cfg(feature = "gui")]
@@ -134,6 +138,7 @@ mod with_gui {
                 size: "1280x720".into(),
                 every: 1,
                 camera: None,
+                gif: false,
             };
             return render(args);
         }
@@ -153,7 +158,7 @@ mod with_gui {
         super::super::within_budget(path, &case.resolve()?, 0, args.budget)?;
         let run = RunDir::new(args.out.as_deref(), path, "-render", args.force)?;
         let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-        let opts = headless::RenderOptions { size, every: args.every, camera, progress };
+        let opts = headless::RenderOptions { size, every: args.every, camera, progress, gif: args.gif };
         let m = headless::render(path, &case, run.path(), &opts)?;
         let dir = run.commit()?;
         say!(

@@ -205,6 +205,8 @@ pub struct Snapshot {
     pub total_steps: usize,
     /// Steps per period.
     pub steps_per_period: usize,
+    /// The time step Δt (s).
+    pub dt_s: f64,
     /// First step of the averaging window.
     pub average_from: usize,
     /// Frames of steps `0..=step`.
@@ -606,14 +608,14 @@ impl Solver {
     }
 
     fn publish(&self) {
-        let (total_steps, steps_per_period, average_from, means, wake_length_m) = match &self.sim {
+        let (total_steps, steps_per_period, average_from, means, wake_length_m, dt_s) = match &self.sim {
             Some(s) => {
                 let p = s.params();
                 let t = &p.time;
                 let length = p.motion.speed_m_s * p.dt_s() * t.steps as f64;
-                (t.steps, t.steps_per_period, t.average_from, s.is_done().then(|| s.means()), length)
+                (t.steps, t.steps_per_period, t.average_from, s.is_done().then(|| s.means()), length, p.dt_s())
             }
-            None => (0, 1, 0, None, 0.0),
+            None => (0, 1, 0, None, 0.0, 0.0),
         };
         let snap = Snapshot {
             generation: self.generation,
@@ -621,6 +623,7 @@ impl Solver {
             state: self.state(),
             total_steps,
             steps_per_period,
+            dt_s,
             average_from,
             frames: self.frames.clone(),
             history: self.history.clone(),

@@ -27,6 +27,8 @@ pub struct RenderOptions {
     pub camera: Option<(f32, f32, f32)>,
     /// Show progress bars (off in tests).
     pub progress: bool,
+    /// Also write the frames as `animation.gif`.
+    pub gif: bool,
 }
 
 /// One written frame.
@@ -65,6 +67,11 @@ pub struct Manifest {
     pub render_seconds: f64,
     /// Frames per second of the drawing phase.
     pub frames_per_second: f64,
+    /// `animation.gif` when it was written (`--gif`).
+    pub animation: Option<String>,
+    /// How long the animation shows each frame: the time between frames (K steps of
+    /// Δt), in milliseconds, kept within 20 ms to 1 s.
+    pub frame_delay_ms: u32,
 }
 
 /// The colour scales, as written in the manifest.
@@ -147,6 +154,8 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     }
     let scales = Scales::from_values(dcp, &last.wake_gamma);
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
+    let delay_ms = frame_delay_ms(sim.params().dt_s(), every);
+    let mut gif = if opts.gif { Some(Animation::create(&out.join(ANIMATION), delay_ms)?) } else { None };
     let mut renderer = Renderer::new(&device);
     let target = Target::new(&device, opts.size);
     let bar = progress(opts.progress, frames.len() as u64, "render");
@@ -157,12 +166,19 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         renderer.render(&queue, &mut enc, &target, &camera);
         queue.submit([enc.finish()]);
-        let png = frame_png(target.read_rgba(&device, &queue)?, frame, scales)?;
+        let img = frame_image(target.read_rgba(&device, &queue)?, frame, scales)?;
+        if let Some(g) = gif.as_mut() {
+            g.push(&img)?;
+        }
+        let png = encode_png(&img)?;
         let file = format!("frame_{k:05}.png");
         output::write_atomic(&out.join(&file), &png)
             .with_context(|| format!("{}: cannot write", out.join(&file).display()))?;
         entries.push(FrameEntry { file, step: frame.step, t_over_t: frame.t_over_t, wake_panels: frame.wake_panels() });
         bar.inc(1);
+    }
+    if let Some(g) = gif.take() {
+        g.finish()?;
     }
     bar.finish_and_clear();
     let render_seconds = started.elapsed().as_secs_f64();
@@ -182,6 +198,8 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         frames: entries,
         simulate_seconds,
         render_seconds,
+        animation: opts.gif.then(|| ANIMATION.to_string()),
+        frame_delay_ms: delay_ms,
     };
     // The manifest last: a folder with a manifest is complete.
     output::write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())
@@ -192,10 +210,68 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
 /// A rendered frame as PNG bytes, with its colour legend (ΔCp and Γ/(U c) at
 /// `scales`, as in the window) and its time written in: the `render` command's frames
 /// and the window's exported ones.
-pub fn frame_png(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<Vec<u8>> {
+pub fn frame_png(img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<Vec<u8>> {
+    encode_png(&frame_image(img, frame, scales)?)
+}
+
+/// A rendered frame with its colour legend and its time written in.
+pub fn frame_image(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<image::RgbaImage> {
     let legend = [("wing \u{394}Cp", scales.dcp), ("wake \u{393}/(U c)", scales.gamma)];
     crate::output::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
-    encode_png(&img)
+    Ok(img)
+}
+
+/// The animation's file name in a frames folder.
+pub const ANIMATION: &str = "animation.gif";
+
+/// How long an animation shows each frame when frames are `every` steps of `dt_s`
+/// apart: the case's own time, in milliseconds, kept within 20 ms (browsers show
+/// shorter GIF delays as 100 ms) and 1 s.
+pub fn frame_delay_ms(dt_s: f64, every: usize) -> u32 {
+    let ms = dt_s * every.max(1) as f64 * 1000.0;
+    if ms.is_finite() { ms.round().clamp(20.0, 1000.0) as u32 } else { 100 }
+}
+
+/// An animated GIF written frame by frame (looping), for slides and web pages: each
+/// frame quantised to 256 colours (NeuQuant, `image`'s GIF encoder).
+pub struct Animation {
+    encoder: image::codecs::gif::GifEncoder<std::io::BufWriter<std::fs::File>>,
+    delay: image::Delay,
+    path: std::path::PathBuf,
+}
+
+impl Animation {
+    /// Start `path`, each frame shown `delay_ms`.
+    pub fn create(path: &Path, delay_ms: u32) -> Result<Self> {
+        let file = std::fs::File::create(path).with_context(|| format!("{}: cannot write", path.display()))?;
+        // Speed 10 of 1..30: a 1280x720 frame in about a tenth of a second.
+        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+        encoder.set_repeat(image::codecs::gif::Repeat::Infinite).context("GIF encoding failed")?;
+        let delay = image::Delay::from_numer_denom_ms(delay_ms, 1);
+        Ok(Self { encoder, delay, path: path.to_path_buf() })
+    }
+
+    /// Add a frame.
+    pub fn push(&mut self, img: &image::RgbaImage) -> Result<()> {
+        let frame = image::Frame::from_parts(img.clone(), 0, 0, self.delay);
+        self.encoder.encode_frame(frame).with_context(|| format!("{}: GIF encoding failed", self.path.display()))
+    }
+
+    /// Write the end of the file, and check that it arrived whole (the encoder writes
+    /// its trailer, and flushes, when dropped, without reporting errors).
+    pub fn finish(self) -> Result<()> {
+        use std::io::{Read, Seek, SeekFrom};
+        let path = self.path;
+        drop(self.encoder);
+        let mut last = [0u8];
+        std::fs::File::open(&path)
+            .and_then(|mut f| f.seek(SeekFrom::End(-1)).and_then(|_| f.read_exact(&mut last)))
+            .with_context(|| format!("{}: cannot read back", path.display()))?;
+        if last[0] != 0x3B {
+            bail!("{}: was not written whole (no GIF trailer)", path.display());
+        }
+        Ok(())
+    }
 }
 
 /// PNG bytes of an RGBA image (fast compression: a 1280x720 frame in a few ms).

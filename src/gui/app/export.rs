@@ -1,9 +1,9 @@
-//! The PNG export of the last cycle: one frame drawn and written per UI frame, so the
-//! window stays responsive.
+//! The export of the last cycle as PNG frames and a looping `animation.gif`: one frame
+//! drawn and written per UI frame, so the window stays responsive.
 
 use super::App;
 use crate::output::run_dir::{RunDir, RunDirError};
-use crate::view::headless::frame_png;
+use crate::view::headless::{ANIMATION, Animation, encode_png, frame_delay_ms, frame_image};
 use crate::view::render::Target;
 use crate::view::scene::{Frame, Mesh};
 use anyhow::Context;
@@ -17,6 +17,9 @@ pub(super) struct Export {
     pub(super) frames: Vec<Arc<Frame>>,
     pub(super) next: usize,
     pub(super) target: Option<Target>,
+    /// The animation, each frame shown one time step of the case.
+    pub(super) gif: Option<Animation>,
+    pub(super) delay_ms: u32,
 }
 
 impl App {
@@ -52,7 +55,8 @@ impl App {
             }
         };
         self.st.status = format!("exporting {} frames to {}", frames.len(), run.target().display());
-        self.export = Some(Export { run: Some(run), frames, next: 0, target: None });
+        let delay_ms = frame_delay_ms(s.dt_s, 1);
+        self.export = Some(Export { run: Some(run), frames, next: 0, target: None, gif: None, delay_ms });
     }
 
     pub(super) fn export_one(&mut self) {
@@ -62,8 +66,16 @@ impl App {
         };
         let (Some(frame), Some(run)) = (ex.frames.get(ex.next), ex.run.as_ref()) else {
             let count = ex.frames.len();
+            if let Some(Err(e)) = ex.gif.take().map(Animation::finish) {
+                // The folder is not committed: its private copy goes with the RunDir.
+                self.st.error = Some(format!("export stopped: {e:#}"));
+                self.export = None;
+                return;
+            }
             match ex.run.take().map(RunDir::commit) {
-                Some(Ok(dir)) => self.st.status = format!("exported {count} frames to {}", dir.display()),
+                Some(Ok(dir)) => {
+                    self.st.status = format!("exported {count} frames and {ANIMATION} to {}", dir.display());
+                }
                 Some(Err(e)) => self.st.error = Some(format!("export: {e}")),
                 None => {}
             }
@@ -77,9 +89,26 @@ impl App {
         gpu.renderer.render(&gpu.queue, &mut enc, target, &cam);
         gpu.queue.submit([enc.finish()]);
         let name = format!("frame_{:05}.png", ex.next);
+        if ex.gif.is_none() {
+            match Animation::create(&run.path().join(ANIMATION), ex.delay_ms) {
+                Ok(g) => ex.gif = Some(g),
+                Err(e) => {
+                    self.st.error = Some(format!("export stopped: {e:#}"));
+                    self.export = None;
+                    return;
+                }
+            }
+        }
+        let gif = ex.gif.as_mut();
         let written = target
             .read_rgba(&gpu.device, &gpu.queue)
-            .and_then(|img| frame_png(img, frame, self.scales))
+            .and_then(|img| frame_image(img, frame, self.scales))
+            .and_then(|img| {
+                if let Some(g) = gif {
+                    g.push(&img)?;
+                }
+                encode_png(&img)
+            })
             .and_then(|png| run.write(&name, &png).context("cannot write"));
         if let Err(e) = written {
             self.st.error = Some(format!("export stopped: {e:#}"));

@@ -23,7 +23,11 @@ pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         let l = ui.label("PNG folder");
         ui.text_edit_singleline(&mut st.export_dir).labelled_by(l.id);
     });
-    if ui.button("Export last cycle as PNG").on_hover_text("Ctrl+E").clicked() {
+    if ui
+        .button("Export last cycle (PNG + GIF)")
+        .on_hover_text("Ctrl+E: PNG frames and a looping animation.gif")
+        .clicked()
+    {
         out.push(Action::Export(PathBuf::from(&st.export_dir)));
     }
     out

@@ -358,9 +358,20 @@ fn host_tag() -> Option<String> {
     .clone()
 }
 
-/// Whether process `pid` has ended (false where that cannot be told).
+/// Whether process `pid` has ended (false where that cannot be told): no such process,
+/// or a zombie (ended, not yet reaped: a killed run's process whose parent was killed
+/// with it).
 fn gone(pid: u32) -> bool {
-    Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{pid}")).exists()
+    if !Path::new("/proc/self").exists() {
+        return false;
+    }
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the command name, which is in parentheses.
+        Ok(stat) => {
+            stat.rsplit_once(')').is_some_and(|(_, rest)| matches!(rest.trim_start().chars().next(), Some('Z' | 'X')))
+        }
+        Err(_) => !Path::new(&format!("/proc/{pid}")).exists(),
+    }
 }
 
 /// Create the first `base/<name>-NNN` (NNN from 001) that does not exist yet, after
@@ -573,6 +584,34 @@ mod tests {
         std::fs::create_dir(root.path().join(format!(".c-001.tmp-{dead}-2"))).expect("stale");
         let run = RunDir::fresh(root.path(), Path::new("c.toml"), "").expect("fresh");
         assert_eq!(run.target(), root.path().join("c-001"), "the number is free again");
+    }
+
+    /// A run whose process is a zombie (ended, its parent killed with it, not yet
+    /// reaped) left its private folder: it is cleaned up as any ended run's.
+    #[test]
+    fn a_zombies_private_folder_is_cleaned_up() {
+        if !Path::new("/proc/self").exists() {
+            return;
+        }
+        let mut child = std::process::Command::new("sh").args(["-c", "exit 0"]).spawn().expect("sh");
+        let pid = child.id();
+        // Not waited for: a zombie once it exits.
+        let zombie = || {
+            std::fs::read_to_string(format!("/proc/{pid}/stat"))
+                .is_ok_and(|s| s.rsplit_once(')').is_some_and(|(_, r)| r.trim_start().starts_with('Z')))
+        };
+        let started = std::time::Instant::now();
+        while !zombie() {
+            assert!(started.elapsed() < std::time::Duration::from_secs(10), "sh did not exit");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let root = tempfile::tempdir().expect("tempdir");
+        let tag = host_tag().map_or_else(String::new, |t| format!("-{t}"));
+        let left = root.path().join(format!(".out.tmp-{pid}-0{tag}"));
+        std::fs::create_dir(&left).expect("left");
+        let _run = RunDir::at(&root.path().join("out"), false).expect("a run");
+        assert!(!left.exists(), "a zombie's private folder is removed");
+        let _ = child.wait();
     }
 
     /// A private folder made on another machine (a folder shared by a cluster's nodes)

@@ -404,7 +404,7 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
                 .arg(dir)
                 .arg(i.to_string())
                 .env("RAYON_NUM_THREADS", &threads)
-                .env(PARENT_WATCH, "1")
+                .env(PARENT_WATCH, std::process::id().to_string())
                 .stdin(Stdio::null())
                 .stdout(log.try_clone()?)
                 .stderr(log)
@@ -453,27 +453,30 @@ fn command_of(dir: &Path) -> Result<SweepCommand> {
         .ok_or_else(|| anyhow!("{}/sweep.json: unreadable", dir.display()))
 }
 
-/// Set for the points a local sweep runs: a point whose sweep has gone (killed with
-/// `kill -9`, so it could not stop its points) stops too, within a fifth of a second.
+/// Set (to the sweep's process id) for the points a local sweep runs: a point whose
+/// sweep has gone (killed with `kill -9`, so it could not stop its points) stops too,
+/// within a fifth of a second.
 const PARENT_WATCH: &str = "FLAPWING_SWEEP_PARENT_WATCH";
 
 /// End this process (as an interrupt does, its private folders removed) when its parent
-/// process ends.
-fn watch_parent() {
+/// is no longer the sweep `sweep` (the sweep may have been killed before this process
+/// got here).
+fn watch_parent(sweep: u32) {
     #[cfg(unix)]
     {
-        let parent = std::os::unix::process::parent_id();
         std::thread::spawn(move || {
             loop {
-                std::thread::sleep(Duration::from_millis(200));
-                if std::os::unix::process::parent_id() != parent {
+                if std::os::unix::process::parent_id() != sweep {
                     let _no_commit = flapwing::output::run_dir::abandon_all();
                     tell!("error: the sweep that ran this point has ended; nothing of the point was written");
                     std::process::exit(interrupt::EXIT_CODE);
                 }
+                std::thread::sleep(Duration::from_millis(200));
             }
         });
     }
+    #[cfg(not(unix))]
+    let _ = sweep;
 }
 
 /// `flapwing sweep point DIR N`: run point N's case into its `result` folder, unless
@@ -486,8 +489,8 @@ fn point(dir: &Path, index: Option<usize>) -> Result<()> {
             Err(_) => bail!("no point number: give INDEX, or run as a task of a Slurm array (SLURM_ARRAY_TASK_ID)"),
         },
     };
-    if std::env::var_os(PARENT_WATCH).is_some() {
-        watch_parent();
+    if let Some(sweep) = std::env::var(PARENT_WATCH).ok().and_then(|p| p.parse().ok()) {
+        watch_parent(sweep);
     }
     let m = Manifest::read(dir).map_err(|e| anyhow!(e))?;
     let command = m.command().context("unknown command")?;

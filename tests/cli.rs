@@ -555,4 +555,9 @@ fn study_set_changes_every_row() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("mesh.chordwise: invalid type"));
     assert!(!root.join("bad").exists(), "refused before any row");
+    // A resolution beyond the resource budget is refused as `simulate` refuses it.
+    let o = flapwing(&["study", "table3", "--rows", "1,2", "--set", "time.periods=500", "--out", "big"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("too long a run"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!root.join("big").exists(), "refused before any row");
 }

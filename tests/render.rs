@@ -230,7 +230,8 @@ fn render_cli_writes_an_animated_gif() {
     let spp = c["time"]["steps_per_period"].as_f64().expect("steps");
     let dt_ms = 2.0 * std::f64::consts::PI * chord / (2.0 * u * k) / spp * 1000.0;
     let delay = manifest["frame_delay_ms"].as_u64().expect("delay");
-    assert_eq!(delay, (4.0 * dt_ms).round().clamp(20.0, 1000.0) as u64);
+    // To the nearest hundredth of a second, GIF's unit.
+    assert_eq!(delay, (4.0 * dt_ms / 10.0).round().clamp(2.0, 100.0) as u64 * 10);
     let file = std::fs::File::open(out.join("animation.gif")).expect("animation.gif");
     let gif = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(file)).expect("a GIF");
     let frames = gif.into_frames().collect_frames().expect("frames");
@@ -238,8 +239,8 @@ fn render_cli_writes_an_animated_gif() {
     assert_eq!(frames.len(), pngs.len(), "every frame");
     for (f, p) in frames.iter().zip(pngs) {
         let (n, d) = f.delay().numer_denom_ms();
-        // GIF delays are in hundredths of a second.
-        assert!((f64::from(n) / f64::from(d) - delay as f64).abs() <= 5.0, "{n}/{d} ms against {delay}");
+        // The delay stored is the one the manifest reports.
+        assert_eq!(f64::from(n) / f64::from(d), delay as f64, "{n}/{d} ms against {delay}");
         let png = image::open(out.join(p["file"].as_str().expect("file"))).expect("png").to_rgba8();
         let gif = f.buffer();
         assert_eq!(gif.dimensions(), png.dimensions());

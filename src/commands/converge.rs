@@ -73,7 +73,7 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
         let (Some(c), Some(s), Some(t)) = (refined(nc, f), refined(ns, f), refined(spp, f)) else {
             bail!(
                 "--levels: {f} times {nc} x {ns} panels and {spp} steps a period is not whole; \
-                 choose factors that make whole numbers of each (1,1.5,2 for 6 x 10 and 40)"
+                 choose factors that make whole numbers of each (1,2 always does)"
             );
         };
         let mut sets = set.clone();
@@ -82,24 +82,30 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
             format!("mesh.spanwise={s}"),
             format!("time.steps_per_period={t}"),
         ]);
-        if free_rows > 0 {
+        if free_rows > 0 && base.wake.free {
             // The free part of the wake keeps its length in chords.
             let rows = refined(free_rows, f)
                 .with_context(|| format!("--levels: {f} times wake.free_rows {free_rows} is not whole"))?;
             sets.push(format!("wake.free_rows={rows}"));
         }
-        let (level_case, _) = super::open(&case, &sets)?;
-        let params = level_case.resolve()?;
-        within_budget(path, &params, 0, budget)?;
+        let at = |e: anyhow::Error| e.context(format!("--levels: level {f} ({c} x {s} panels, {t} steps a period)"));
+        let (level_case, _) = super::open(&case, &sets).map_err(at)?;
+        let params = level_case.resolve().map_err(|e| at(e.into()))?;
+        within_budget(path, &params, 0, budget).map_err(at)?;
         cases.push((f, c, s, t, params));
     }
     let run = RunDir::new(out.as_deref(), path, "-converge", force)?;
     let mut done: Vec<Level> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
     for (factor, chordwise, spanwise, steps_per_period, params) in cases {
         let started = Instant::now();
         let mut sim = Simulation::new(params);
         let m = sim.run().with_context(|| format!("{}: level {factor}: simulation failed", path.display()))?;
         let verdict = sanity::judge(&m, sim.params());
+        for w in &verdict.warnings {
+            tell!("warning: {}: level {factor}: {w}", path.display());
+            warnings.push(format!("level {factor}: {w}"));
+        }
         let level = Level {
             factor,
             chordwise,
@@ -144,8 +150,11 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
         }),
         Err(why) => serde_json::json!({ "value": null, "why_not": why }),
     };
+    run.write("case.toml", base.to_toml_string().as_bytes())?;
     let summary = serde_json::json!({
         "case": path.display().to_string(),
+        "set": set,
+        "warnings": warnings,
         "levels": done.iter().map(|l| serde_json::json!({
             "factor": l.factor, "chordwise": l.chordwise, "spanwise": l.spanwise,
             "steps_per_period": l.steps_per_period, "CL": l.means[0], "CT": l.means[1],
@@ -182,10 +191,11 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
             text.push_str(&format!("{n}: not extrapolated: {why}\n"));
         }
     }
-    text.push_str(
-        "error ±: |finest − extrapolated|, the estimated error of the finest level; order: observed from the \
-         three finest levels ((set): assumed 1, from two)\n",
-    );
+    text.push_str(if done.len() > 2 {
+        "error ±: |finest − extrapolated|, the estimated error of the finest level; order: observed from the three finest levels\n"
+    } else {
+        "error ±: |finest − extrapolated|, the estimated error of the finest level; order: assumed 1 (set), from two levels\n"
+    });
     text.push_str(&format!("-> {}\n", dir.display()));
     super::print(&text)
 }

@@ -33,10 +33,12 @@ pub struct Args {
     /// Replace the folder --out names if it holds files (as simulate --force).
     #[arg(long, requires = "out")]
     force: bool,
+    #[command(flatten)]
+    budget: super::Budget,
 }
 
 /// Run the table's rows ([`study`]); print each row's one-line summary.
-pub fn run(Args { table, max_iter, rows, set, out, force }: Args) -> Result<()> {
+pub fn run(Args { table, max_iter, rows, set, out, force, budget }: Args) -> Result<()> {
     let t = match table.as_str() {
         "table2" => 2,
         "table3" => 3,
@@ -56,10 +58,15 @@ pub fn run(Args { table, max_iter, rows, set, out, force }: Args) -> Result<()> 
             k + 1
         );
     }
-    // `--set` is checked on every row's case before anything is written.
+    // `--set` is checked on every row's case, and each row's run against the resource
+    // budget (a row's optimization carries its variables' tangents), before anything
+    // is written.
     for &r in &rows {
         if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
-            Case::from_toml_str(text, &format!("assets/cases/table{t}-row{r}.toml"), &set)?;
+            let path = PathBuf::from(format!("assets/cases/table{t}-row{r}.toml"));
+            let params = Case::from_toml_str(text, &path.display().to_string(), &set)?.resolve()?;
+            let directions = if r == 1 { 0 } else { flapwing::core::sensitivity::design_variables(&params).len() };
+            super::within_budget(&path, &params, directions, budget)?;
         }
     }
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;

@@ -69,9 +69,10 @@ pub struct Manifest {
     pub frames_per_second: f64,
     /// `animation.gif` when it was written (`--gif`).
     pub animation: Option<String>,
-    /// How long the animation shows each frame: the time between frames (K steps of
-    /// Δt), in milliseconds, kept within 20 ms to 1 s.
-    pub frame_delay_ms: u32,
+    /// With `animation`: how long it shows each frame, in milliseconds, as stored (the
+    /// time between frames, K steps of Δt, to the nearest 10 ms, GIF's unit, within
+    /// 20 ms to 1 s).
+    pub frame_delay_ms: Option<u32>,
 }
 
 /// The colour scales, as written in the manifest.
@@ -199,7 +200,7 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         simulate_seconds,
         render_seconds,
         animation: opts.gif.then(|| ANIMATION.to_string()),
-        frame_delay_ms: delay_ms,
+        frame_delay_ms: opts.gif.then_some(delay_ms),
     };
     // The manifest last: a folder with a manifest is complete.
     output::write_atomic(&out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?.as_bytes())
@@ -225,11 +226,12 @@ pub fn frame_image(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> 
 pub const ANIMATION: &str = "animation.gif";
 
 /// How long an animation shows each frame when frames are `every` steps of `dt_s`
-/// apart: the case's own time, in milliseconds, kept within 20 ms (browsers show
-/// shorter GIF delays as 100 ms) and 1 s.
+/// apart: the case's own time, in milliseconds, to the nearest 10 ms (a GIF stores
+/// hundredths of a second), kept within 20 ms (browsers show shorter GIF delays as
+/// 100 ms) and 1 s.
 pub fn frame_delay_ms(dt_s: f64, every: usize) -> u32 {
-    let ms = dt_s * every.max(1) as f64 * 1000.0;
-    if ms.is_finite() { ms.round().clamp(20.0, 1000.0) as u32 } else { 100 }
+    let cs = dt_s * every.max(1) as f64 * 100.0;
+    if cs.is_finite() { cs.round().clamp(2.0, 100.0) as u32 * 10 } else { 100 }
 }
 
 /// An animated GIF written frame by frame (looping), for slides and web pages: each

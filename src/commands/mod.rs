@@ -82,14 +82,25 @@ pub fn within_budget(
     directions: usize,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    let planned = flapwing::budget::plan(params, directions, 0.0, budget.allow_large).map_err(|e| {
-        let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
-        anyhow::anyhow!("{}: {e}; {way}", path.display())
-    })?;
+    let planned = plan_or_refuse(&path.display(), params, directions, budget)?;
     if planned.seconds.is_some_and(|s| s > 60.0) {
         tell!("note: {}: {}", path.display(), planned.summary);
     }
     Ok((planned.estimate, planned.seconds))
+}
+
+/// The plan of one run of `params` ([`flapwing::budget::plan`]), or one line naming
+/// `what`, the estimate and the way on when it exceeds the budget.
+pub fn plan_or_refuse(
+    what: &dyn std::fmt::Display,
+    params: &flapwing::core::params::Params<f64>,
+    directions: usize,
+    budget: Budget,
+) -> Result<flapwing::budget::Planned> {
+    flapwing::budget::plan(params, directions, 0.0, budget.allow_large).map_err(|e| {
+        let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
+        anyhow::anyhow!("{what}: {e}; {way}")
+    })
 }
 
 /// clap's message up to its usage, on one line ("the following required arguments

@@ -127,10 +127,7 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
                 all.len()
             }
         };
-        let planned = flapwing::budget::plan(&params, directions, 0.0, args.budget.allow_large).map_err(|e| {
-            let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
-            anyhow!("{}: {e}; {way}", name())
-        })?;
+        let planned = super::plan_or_refuse(&name(), &params, directions, args.budget)?;
         seconds += planned.seconds.unwrap_or(0.0);
     }
     let manifest = Manifest {
@@ -190,7 +187,7 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
         return slurm(dir, &pending, args);
     }
     let jobs = args.jobs.unwrap_or_else(cores);
-    let ran = local(dir, &pending, jobs);
+    let ran = local(dir, &pending, jobs, spec.command);
     let c = collect(dir)?;
     if let Err(e) = ran {
         if e.downcast_ref::<Interrupted>().is_some() {
@@ -360,7 +357,7 @@ fn body(text: &str) -> String {
 /// Run `pending` here, `jobs` at a time, each a child process `flapwing sweep point`
 /// with its output in its `log.txt`. An interrupt stops the running points (they are
 /// pending again; the finished ones stay).
-fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
+fn local(dir: &Path, pending: &[usize], jobs: usize, command: SweepCommand) -> Result<()> {
     if pending.is_empty() {
         return Ok(());
     }
@@ -421,7 +418,7 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
                     finished += 1;
                     bar.inc(1);
                     let s = started.elapsed().as_secs_f64();
-                    let state = results::state(&results::point_dir(dir, i), command_of(dir)?);
+                    let state = results::state(&results::point_dir(dir, i), command);
                     let line = match &state {
                         State::Done => {
                             completed += 1;
@@ -444,13 +441,6 @@ fn local(dir: &Path, pending: &[usize], jobs: usize) -> Result<()> {
     }
     bar.finish_and_clear();
     Ok(())
-}
-
-fn command_of(dir: &Path) -> Result<SweepCommand> {
-    static COMMAND: std::sync::OnceLock<Option<SweepCommand>> = std::sync::OnceLock::new();
-    COMMAND
-        .get_or_init(|| Manifest::read(dir).ok().and_then(|m| m.command()))
-        .ok_or_else(|| anyhow!("{}/sweep.json: unreadable", dir.display()))
 }
 
 /// Set (to the sweep's process id) for the points a local sweep runs: a point whose

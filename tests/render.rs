@@ -27,13 +27,15 @@ struct Tolerance {
 const GOLDEN: Tolerance = Tolerance { channel: 24, fraction: 0.02, mean: 2.0 };
 
 #[test]
-fn scene_shader_validates_with_naga() {
-    let module = naga::front::wgsl::parse_str(SHADER).expect("WGSL parses");
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-        .validate(&module)
-        .expect("shader validates");
-    let entry: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
-    assert_eq!(entry, ["vs_main", "fs_main"]);
+fn scene_and_blit_shaders_validate_with_naga() {
+    for shader in [SHADER, flapwing::gui::app::blit::SHADER] {
+        let module = naga::front::wgsl::parse_str(shader).expect("WGSL parses");
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+            .validate(&module)
+            .expect("shader validates");
+        let entry: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+        assert_eq!(entry, ["vs_main", "fs_main"]);
+    }
 }
 
 fn coarse() -> Case {

@@ -6,6 +6,7 @@
 //! central panel shows. The scene is redrawn only when what it shows changed (a new
 //! step, the camera, the panel's size), so a paused window costs nothing.
 
+pub mod blit;
 mod export;
 mod measure;
 mod viewport;
@@ -44,7 +45,6 @@ struct Gpu {
     egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
     renderer: Renderer,
     target: Target,
-    texture: egui::TextureId,
 }
 
 /// What the 3D texture shows: design, step, camera, pixels, colour scales.
@@ -79,15 +79,15 @@ impl App {
             .context("cannot start the solver thread")?;
         let gpu = cc.wgpu_render_state.as_ref().map(|rs| {
             let target = Target::new(&rs.device, (640, 480));
-            let texture =
-                rs.renderer.write().register_native_texture(&rs.device, &target.color_view, wgpu::FilterMode::Linear);
+            let mut blit = blit::Blit::new(&rs.device, rs.target_format);
+            blit.set_texture(&rs.device, &target.color_view);
+            rs.renderer.write().callback_resources.insert(blit);
             Gpu {
                 device: rs.device.clone(),
                 queue: rs.queue.clone(),
                 egui_renderer: Arc::clone(&rs.renderer),
                 renderer: Renderer::new(&rs.device),
                 target,
-                texture,
             }
         });
         let now = Instant::now();
@@ -190,6 +190,12 @@ impl App {
 }
 
 impl eframe::App for App {
+    /// The panels' colour: the side and bottom panels are drawn without a fill (see
+    /// [`panel_frame`]), over this.
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let t0 = Instant::now();
         for e in self.worker.events() {
@@ -209,7 +215,8 @@ impl eframe::App for App {
         let snap = self.snap.clone();
         let shown = snap.as_deref().map(|s| self.shown(s));
         let mut actions = ui::shortcuts(ui.ctx(), &mut self.st, snap.as_deref());
-        egui::Panel::left("controls").default_size(330.0).show(ui, |ui| {
+        let frame = panel_frame(ui.style());
+        egui::Panel::left("controls").frame(frame).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("flapwing");
                 if let Some(e) = &self.st.error {
@@ -238,7 +245,7 @@ impl eframe::App for App {
                 ui.small("drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view");
             });
         });
-        egui::Panel::bottom("plots").default_size(220.0).resizable(true).show(ui, |ui| {
+        egui::Panel::bottom("plots").frame(frame).default_size(220.0).resizable(true).show(ui, |ui| {
             ui::loads(ui, &mut self.st, snap.as_deref(), shown);
         });
         egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, shown));
@@ -253,6 +260,13 @@ impl eframe::App for App {
         self.screenshot_tick(ui);
         self.measure_tick(ui.ctx(), t0.elapsed().as_secs_f64());
     }
+}
+
+/// A side or bottom panel's frame without its fill: the window is cleared to the
+/// panel colour instead ([`App::clear_color`]), so a software rasterizer does not
+/// shade and blend a third of the window's pixels twice a frame.
+fn panel_frame(style: &egui::Style) -> egui::Frame {
+    egui::Frame::side_top_panel(style).fill(egui::Color32::TRANSPARENT)
 }
 
 /// Open the window on `case` (blocking until it closes).

@@ -2,6 +2,7 @@
 //! into a texture only when what it shows changed, and its colour legend.
 
 use super::App;
+use super::blit::{self, Blit};
 use crate::gui::worker::{RunState, Snapshot};
 use crate::view::render::{Camera, Target};
 use crate::view::scene::{Frame, Mesh, Scales, diverging, scale_label};
@@ -54,14 +55,11 @@ impl App {
             centred(ui, rect, "no GPU device: 3D view off", 16.0);
             return;
         }
-        let Some(texture) = self.draw_scene(ui, rect, s.generation, frame) else { return };
+        if self.draw_scene(ui, rect, s.generation, frame).is_none() {
+            return;
+        }
         self.drawn_panels = frame.wake_panels();
-        ui.painter().image(
-            texture,
-            rect,
-            egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
-            egui::Color32::WHITE,
-        );
+        ui.painter().add(blit::shape(rect));
         legend(ui, rect, self.scales);
         ui.painter().text(
             rect.left_top() + egui::vec2(8.0, 8.0),
@@ -104,26 +102,17 @@ impl App {
     }
 
     /// Draw `frame` into the scene texture (sized to the panel) unless what it shows is
-    /// unchanged; the texture, `None` without a GPU device or a camera.
-    fn draw_scene(
-        &mut self,
-        ui: &egui::Ui,
-        rect: egui::Rect,
-        generation: u64,
-        frame: &Frame,
-    ) -> Option<egui::TextureId> {
+    /// unchanged; `None` without a GPU device or a camera.
+    fn draw_scene(&mut self, ui: &egui::Ui, rect: egui::Rect, generation: u64, frame: &Frame) -> Option<()> {
         let gpu = self.gpu.as_mut()?;
         let cam = self.camera?;
         let ppp = ui.ctx().pixels_per_point();
         let size = ((rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32);
         if gpu.target.size != size {
             gpu.target = Target::new(&gpu.device, size);
-            gpu.egui_renderer.write().update_egui_texture_from_wgpu_texture(
-                &gpu.device,
-                &gpu.target.color_view,
-                wgpu::FilterMode::Linear,
-                gpu.texture,
-            );
+            if let Some(blit) = gpu.egui_renderer.write().callback_resources.get_mut::<Blit>() {
+                blit.set_texture(&gpu.device, &gpu.target.color_view);
+            }
             self.drawn = None;
         }
         let key = (generation, frame.step, cam, size, self.scales);
@@ -138,7 +127,7 @@ impl App {
                 m.scene_seconds.push(t0.elapsed().as_secs_f64());
             }
         }
-        Some(gpu.texture)
+        Some(())
     }
 }
 

@@ -25,6 +25,9 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
         .x_axis_label(if x_axis == XAxis::Time { "t/T" } else { "flapping angle (deg)" })
         .allow_drag(false)
         .allow_scroll(false)
+        // No fill under the plot: the panel colour shows through (a software
+        // rasterizer spends a tenth of a frame blending that rectangle).
+        .show_background(false)
         .show(ui, |p| {
             let Some(s) = snap else { return };
             // Step 0 has no loads (Γ = 0): start at step 1.

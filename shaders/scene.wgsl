@@ -1,4 +1,6 @@
-// The 3D scene: lit, two-sided triangles (wing, wake) and unlit lines (edges, grid, axes).
+// The 3D scene: lit, two-sided triangles (wing, wake sheet, vortex cores) and unlit lines
+// (edges, grid, axes, wake filaments); the alpha is the opacity of the translucent ones
+// (the opaque pipelines ignore it).
 // Colours arrive already in sRGB and are written as they are into a non-sRGB target,
 // which the window shows through egui and the headless path writes to PNG unchanged.
 
@@ -13,13 +15,13 @@ struct Uniforms {
 struct VertexIn {
     @location(0) position: vec3<f32>,
     @location(1) normal: vec3<f32>,
-    @location(2) colour: vec3<f32>,
+    @location(2) colour: vec4<f32>,
 };
 
 struct VertexOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) normal: vec3<f32>,
-    @location(1) colour: vec3<f32>,
+    @location(1) colour: vec4<f32>,
 };
 
 @vertex
@@ -35,10 +37,10 @@ fn vs_main(v: VertexIn) -> VertexOut {
 fn fs_main(v: VertexOut) -> @location(0) vec4<f32> {
     // Lines carry a zero normal and are drawn unlit.
     if (dot(v.normal, v.normal) < 0.25) {
-        return vec4<f32>(v.colour, 1.0);
+        return v.colour;
     }
     // Two-sided diffuse: a thin surface is lit from whichever side faces the light.
     let n = normalize(v.normal);
     let diffuse = abs(dot(n, normalize(u.light.xyz)));
-    return vec4<f32>(v.colour * (0.55 + 0.45 * diffuse), 1.0);
+    return vec4<f32>(v.colour.rgb * (0.55 + 0.45 * diffuse), v.colour.a);
 }

@@ -22,7 +22,8 @@ fn coarse() -> Case {
 
 fn harness() -> Harness<'static, App> {
     Harness::builder()
-        .with_size(egui::Vec2::new(1000.0, 700.0))
+        // The window's default size.
+        .with_size(egui::Vec2::new(1280.0, 800.0))
         .wgpu()
         .build_eframe(|cc| App::new(cc, coarse(), "coarse.toml", Options::default()).expect("app"))
 }
@@ -58,7 +59,7 @@ fn the_window_runs_the_case_and_shows_the_means() {
     let snap = h.state().snapshot().expect("snapshot");
     assert_eq!(snap.designs_received, 1, "opening the window sends no design of its own");
     let img = h.render().expect("render");
-    assert_eq!(img.dimensions(), (1000, 700));
+    assert_eq!(img.dimensions(), (1280, 800));
 }
 
 #[test]
@@ -160,4 +161,82 @@ fn the_export_is_a_whole_folder_and_never_overwrites_one() {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(left.is_empty(), "no private folder left: {left:?}");
+}
+
+/// The rectangle of the button labelled `label`.
+fn button_rect(h: &Harness<'static, App>, label: &str) -> egui::Rect {
+    h.get_by_role_and_label(egui::accesskit::Role::Button, label).rect()
+}
+
+/// The buttons stay where they are when a gradient (a long list) and a status
+/// message appear: nothing moves under the pointer.
+#[test]
+fn buttons_keep_their_place_when_the_gradient_appears() {
+    if !common::has_adapter("buttons_keep_their_place_when_the_gradient_appears") {
+        return;
+    }
+    let mut h = harness();
+    let mut case = coarse();
+    case.morphing.twist1.knots_deg = Some(vec![0.0, 5.0, 10.0, 5.0, 0.0, -5.0, -10.0]);
+    h.state_mut().set_case(case);
+    until(&mut h, "the spline design's run", |a| {
+        a.snapshot().is_some_and(|s| s.generation == 2 && s.state == RunState::Done)
+    });
+    h.step();
+    let labels = ["Gradient", "One step", "Optimize", "Save", "Export last cycle (PNG + GIF)", "Restart"];
+    let before: Vec<egui::Rect> = labels.iter().map(|l| button_rect(&h, l)).collect();
+    h.get_by_label("Gradient").click();
+    until(&mut h, "the gradient", |a| a.ui_state().gradient.is_some());
+    h.step();
+    h.step();
+    assert!(h.query_by_label_contains("dη per variable").is_some(), "the gradient is listed");
+    assert!(h.state().ui_state().status.starts_with("gradient of 7 variables"), "{}", h.state().ui_state().status);
+    for (label, rect) in labels.iter().zip(before) {
+        assert_eq!(button_rect(&h, label), rect, "{label} moved");
+    }
+}
+
+/// Once the run is done the loop replays the last cycle and "Shown step" follows it;
+/// Space pauses the replay on the step shown, → and ← step through the stored steps,
+/// Space again resumes the loop.
+#[test]
+fn playback_follows_the_loop_and_the_keys_step_through_stored_steps() {
+    if !common::has_adapter("playback_follows_the_loop_and_the_keys_step_through_stored_steps") {
+        return;
+    }
+    let mut h = harness();
+    until(&mut h, "the run to finish", |a| state(a) == Some(RunState::Done));
+    let last = h.state().snapshot().expect("snapshot").step();
+    // The step the "Shown step N" label names.
+    let shown_label = |h: &Harness<'static, App>| {
+        (0..=last)
+            .find(|k| h.query_all_by_label(&format!("Shown step {k}")).next().is_some())
+            .map(|k| format!("Shown step {k}"))
+    };
+    // The loop moves (12 steps a period, about 2 s a cycle): the label follows.
+    let first = shown_label(&h);
+    let t0 = Instant::now();
+    while shown_label(&h) == first {
+        assert!(t0.elapsed() < Duration::from_secs(10), "the shown step stays at {first:?}");
+        h.step();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    h.key_press(egui::Key::Space);
+    h.step();
+    let paused = h.state().ui_state().view.expect("paused on a step");
+    assert!(!h.state().ui_state().loop_cycle);
+    assert_eq!(shown_label(&h), Some(format!("Shown step {paused}")));
+    h.key_press(egui::Key::ArrowRight);
+    h.step();
+    assert_eq!(h.state().ui_state().view, Some((paused + 1) % (last + 1)));
+    h.key_press(egui::Key::ArrowLeft);
+    h.key_press(egui::Key::ArrowLeft);
+    h.step();
+    assert_eq!(h.state().ui_state().view, Some((paused + last) % (last + 1)));
+    // Nothing went to the worker: the run stays done, the same design.
+    assert_eq!(state(h.state()), Some(RunState::Done));
+    assert_eq!(h.state().snapshot().expect("snapshot").designs_received, 1);
+    h.key_press(egui::Key::Space);
+    h.step();
+    assert!(h.state().ui_state().loop_cycle && h.state().ui_state().view.is_none(), "the loop resumes");
 }

@@ -326,3 +326,38 @@ fn a_start_outside_the_bounds_is_clamped_and_named() {
     let k = knots.variables.iter().position(|v| v.name == "bend1.knots_chords[1]").expect("the knot");
     assert_eq!(knots.start()[k], 0.7);
 }
+
+/// "One step" (`optimize_iterations` with 1): the run ends after exactly one accepted
+/// SLSQP step, at the point a longer run reaches as its second iterate: the same
+/// evaluations, in the same order, up to there.
+#[test]
+fn one_iteration_takes_exactly_one_accepted_step() {
+    let problem = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
+    let one = flapwing::core::optimize::optimize_iterations(&problem, &problem.start(), 40, 1, &mut |_| {}, &|| false);
+    assert_eq!(one.iterations, 1, "{:?}", one.status);
+    assert_eq!(one.status, flapwing::core::optimize::Status::IterationLimit);
+    assert!(one.history.len() >= 2, "the start and the accepted step");
+    let long = optimize(&problem, &problem.start(), 40, &mut |_| {});
+    assert!(long.iterations > 1);
+    // The same evaluations (a deterministic run) as the longer run, up to there.
+    for (a, b) in one.history.iter().zip(&long.history) {
+        assert_eq!(a.x, b.x);
+    }
+    // It moved: the accepted step is not the start.
+    assert_ne!(one.history.last().expect("points").x, one.history[0].x);
+}
+
+/// The window's constraint margins are the constraints' values negated, named.
+#[test]
+fn constraint_margins_name_each_constraint() {
+    let problem = Problem::new(shipped("table3-row2.toml", &COARSE)).expect("problem");
+    let start = problem.evaluate_as(&problem.start(), false).expect("start");
+    let margins = problem.constraint_margins(&start.x, &start.g);
+    let names: Vec<&str> = margins.iter().map(|(n, _)| n.as_str()).collect();
+    // Table 3: lift and thrust at least the baseline's, the KS deflection limit, and
+    // the twist sinusoid's amplitude bound (sin_cos).
+    assert_eq!(names, ["lift", "thrust", "deflection KS", "amplitude twist1.amplitude_deg"], "{margins:?}");
+    // The start is the baseline wing with a twist: its lift margin is (C_L − C_L0)/|C_L0|.
+    let lift = (start.g.cl.value - problem.baseline.cl) / problem.baseline.cl.abs();
+    assert!((margins[0].1 - lift).abs() < 1e-12, "{} vs {lift}", margins[0].1);
+}

@@ -9,10 +9,10 @@
 
 mod common;
 
-use flapwing::case::Case;
+use flapwing::case::{Case, WakeDisplay};
 use flapwing::core::solver::Simulation;
 use flapwing::view::render::{Camera, Renderer, SHADER, Target, headless_device};
-use flapwing::view::scene::{Frame, Mesh, Scales};
+use flapwing::view::scene::{Frame, Mesh, Scales, legend_bars};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -52,12 +52,17 @@ fn last_frame() -> Frame {
 }
 
 fn draw(frame: &Frame, size: (u32, u32)) -> image::RgbaImage {
+    draw_wake(frame, size, WakeDisplay::default())
+}
+
+fn draw_wake(frame: &Frame, size: (u32, u32), wake: WakeDisplay) -> image::RgbaImage {
     let (device, queue, _) = headless_device().expect("an adapter (install mesa-vulkan-drivers)");
     let mut r = Renderer::new(&device);
     let target = Target::new(&device, size);
-    r.upload(&device, &queue, &Mesh::build(frame, Scales::of([frame])));
+    let camera = Camera::fit(frame, 0.0, size.0 as f32 / size.1 as f32);
+    r.upload(&device, &queue, &Mesh::build(frame, Scales::of([frame]), wake, camera.eye().into()));
     let mut enc = device.create_command_encoder(&Default::default());
-    r.render(&queue, &mut enc, &target, &Camera::fit(frame, 0.0));
+    r.render(&queue, &mut enc, &target, &camera);
     queue.submit([enc.finish()]);
     target.read_rgba(&device, &queue).expect("readback")
 }
@@ -124,6 +129,9 @@ fn golden_images_of_the_coarse_case() {
     }
     let frame = last_frame();
     check_golden(&draw(&frame, (240, 160)), "coarse-last.png");
+    for wake in [WakeDisplay::Filaments, WakeDisplay::Cores, WakeDisplay::Panels] {
+        check_golden(&draw_wake(&frame, (240, 160), wake), &format!("coarse-last-{}.png", wake.name()));
+    }
     let mut first = Simulation::new(coarse().resolve().expect("resolve"));
     for _ in 0..4 {
         first.advance().expect("step");
@@ -174,10 +182,11 @@ fn render_cli_writes_frames_and_a_manifest() {
         assert!(coverage(&scene(img)) > 0.02, "not blank");
     }
     assert_ne!(scene(&imgs[1]), scene(&imgs[5]), "frames change as the wake grows");
-    // The colour legend, top right (the wing's bar 130 pixels from the right edge, 40
-    // from the top, 140 tall): red at +, blue at −; and the time, top left, in grey
-    // ink (the scene's colours are not grey).
-    let (r, b) = (imgs[5].get_pixel(320 - 123, 42), imgs[5].get_pixel(320 - 123, 177));
+    // The colour legend, top right (the default sheet drawing has three bars, the
+    // wing's first, 40 pixels from the top, 140 tall): red at +, blue at −; and the
+    // time, top left, in grey ink (the scene's colours are not grey).
+    let x = 320 - 68 - 2 * flapwing::view::scene::LEGEND_STEP as u32 + 7;
+    let (r, b) = (imgs[5].get_pixel(x, 42), imgs[5].get_pixel(x, 177));
     assert!(r[0] as i32 - r[2] as i32 > 60 && b[2] as i32 - b[0] as i32 > 60, "legend bar {r:?} .. {b:?}");
     let ink = |p: &image::Rgba<u8>| {
         let [r, g, b] = [p[0], p[1], p[2]].map(i32::from);
@@ -284,4 +293,24 @@ fn render_without_an_adapter_names_the_package_and_writes_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no graphics adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
     assert!(!out.exists(), "nothing written");
+}
+
+#[test]
+fn frame_legend_bars_are_smooth_without_gaps() {
+    // On white, so a gap would show as a white row.
+    let mut img = image::RgbaImage::from_pixel(640, 360, image::Rgba([255, 255, 255, 255]));
+    let bars = legend_bars(Scales { dcp: 1.0, gamma: 1.0, sheet: 1.0 }, WakeDisplay::Sheet);
+    flapwing::output::plot::frame_legend(&mut img, &bars, "t/T = 0").expect("legend");
+    let step = flapwing::view::scene::LEGEND_STEP as u32;
+    let left = 640 - 68 - step * (bars.len() as u32 - 1);
+    for (i, bar) in bars.iter().enumerate() {
+        let x = left + step * i as u32 + 7;
+        for y in 40..180 {
+            let want = bar.colour((y - 40) as f32 / 140.0 + 0.5 / 140.0).map(|v| (v * 255.0).round() as i32);
+            let got = img.get_pixel(x, y).0;
+            let off = (0..3).map(|k| (got[k] as i32 - want[k]).abs()).max().unwrap_or(0);
+            // 1: rounding of the map's value to a byte.
+            assert!(off <= 1, "{}: row {y} is {got:?}, the map gives {want:?}", bar.name);
+        }
+    }
 }

@@ -2,6 +2,8 @@
 #![cfg(feature = "gui")]
 //! The panels, driven by egui_kittest: what a user's gesture sends to the worker.
 
+mod common;
+
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -144,7 +146,7 @@ fn an_invalid_edit_is_shown_and_not_sent() {
 fn play_pause_and_step_buttons_send_their_commands() {
     let mut h = Harness::builder().build_ui_state(
         |ui, s: &mut State| {
-            let a = ui::playback(ui, &mut s.ui, None);
+            let a = ui::playback(ui, &mut s.ui, None, None);
             s.actions.extend(a);
         },
         State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
@@ -185,4 +187,212 @@ fn gradient_and_optimize_buttons_send_their_commands_once() {
     h.get_by_label("Stop").click();
     h.run();
     assert_eq!(h.state().actions.last(), Some(&Action::StopOptimizing));
+}
+
+#[test]
+fn choosing_how_the_wake_is_drawn_keeps_the_run_and_is_saved() {
+    let mut h = parameters_harness(spline_case());
+    h.run();
+    h.get_by_label("Wake drawn as").click();
+    h.run();
+    h.get_by_label("filaments").click();
+    h.run();
+    assert_eq!(h.state().ui.case.view.wake, flapwing::case::WakeDisplay::Filaments);
+    // No result changes: nothing is sent, and the design counts as unchanged.
+    assert!(set_cases(&h.state().actions).is_empty(), "{:?}", h.state().actions);
+    assert_eq!(h.state().ui.committed, h.state().ui.case);
+    assert!(h.state().ui.case.to_toml_string().contains("wake = \"filaments\""));
+}
+
+fn parameters_harness(case: Case) -> Harness<'static, State> {
+    parameters_harness_drawn(case, false)
+}
+
+/// The parameters panel; with `wgpu`, one that can render (it needs an adapter).
+fn parameters_harness_drawn(case: Case, wgpu: bool) -> Harness<'static, State> {
+    let state = State { ui: UiState::new(case, "case.toml"), actions: Vec::new() };
+    let builder = Harness::builder().with_size(egui::Vec2::new(420.0, 600.0));
+    let builder = if wgpu { builder.wgpu() } else { builder };
+    builder.build_ui_state(
+        |ui, s: &mut State| {
+            let a = ui::parameters(ui, &mut s.ui);
+            s.actions.extend(a);
+        },
+        state,
+    )
+}
+
+/// Type `text` into the `n`-th number field (from 1) as a user does: Tab to it (it
+/// turns into a text field, its text selected), type, press Enter.
+fn type_into(h: &mut Harness<'static, State>, n: usize, text: &str) {
+    for _ in 0..n {
+        h.key_press(egui::Key::Tab);
+        h.run();
+    }
+    h.get_all_by_role(egui::accesskit::Role::SpinButton).nth(n - 1).expect("the field").type_text(text);
+    h.run();
+    h.run();
+    h.key_press(egui::Key::Enter);
+    h.run();
+}
+
+/// Pixels of the error red within a few pixels of `rect`.
+fn red_around(img: &image::RgbaImage, rect: egui::Rect, ppp: f32) -> usize {
+    let r = rect.expand(3.0);
+    let (x0, y0) = ((r.min.x * ppp).max(0.0) as u32, (r.min.y * ppp).max(0.0) as u32);
+    let (x1, y1) = (((r.max.x * ppp) as u32).min(img.width()), ((r.max.y * ppp) as u32).min(img.height()));
+    let mut n = 0;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let p = img.get_pixel(x, y).0;
+            if p[0] > 170 && p[1] < 110 && p[2] < 110 {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn an_out_of_range_or_unreadable_edit_is_red_with_its_reason_and_not_sent() {
+    let drawn = common::has_adapter("an_out_of_range_or_unreadable_edit_is_red (its red outline)");
+    let mut h = parameters_harness_drawn(spline_case(), drawn);
+    h.run();
+    let k = "Reduced frequency k";
+    type_into(&mut h, 1, "1e9");
+    // Not clamped and sent: the field is back at the running design's value, red.
+    assert!(set_cases(&h.state().actions).is_empty(), "{:?}", h.state().actions);
+    assert_eq!(h.state().ui.case.flight.reduced_frequency, 0.75);
+    let why = h.state().ui.invalid.get(k).cloned().unwrap_or_default();
+    assert!(why.contains("1e9 is outside the accepted 0.01 to 5"), "{why}");
+    h.get_by_label_contains("not sent");
+    if drawn {
+        let img = h.render().expect("render");
+        let field = h.get_by_role_and_label(egui::accesskit::Role::SpinButton, k).rect();
+        assert!(red_around(&img, field, h.ctx.pixels_per_point()) > 20, "no red outline");
+        let other = h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Root pitch").rect();
+        assert_eq!(red_around(&img, other, h.ctx.pixels_per_point()), 0, "only the refused field is red");
+    }
+    // Text that is not a number: refused the same way, with its own reason.
+    type_into(&mut h, 8, "abc");
+    let why = h.state().ui.invalid.get("Periods").cloned().unwrap_or_default();
+    assert!(why.contains("\u{201c}abc\u{201d} is not a number (accepted: 0.25 to 100)"), "{why}");
+    assert!(set_cases(&h.state().actions).is_empty());
+    // A good value clears the field's reason and is sent once.
+    type_into(&mut h, 1, "0.5");
+    assert!(!h.state().ui.invalid.contains_key(k));
+    let sent = set_cases(&h.state().actions);
+    assert_eq!(sent.len(), 1);
+    assert_eq!(sent[0].flight.reduced_frequency, 0.5);
+}
+
+fn status_harness(st: UiState) -> Harness<'static, State> {
+    Harness::builder().with_size(egui::Vec2::new(900.0, 30.0)).build_ui_state(
+        |ui, s: &mut State| {
+            let a = ui::status_bar(ui, &mut s.ui);
+            s.actions.extend(a);
+        },
+        State { ui: st, actions: Vec::new() },
+    )
+}
+
+#[test]
+fn the_status_bar_shows_the_message_the_error_and_a_large_design_to_confirm() {
+    let mut st = UiState::new(spline_case(), "case.toml");
+    st.status = "saved case.toml".into();
+    let mut h = status_harness(st);
+    h.run();
+    h.get_by_label("saved case.toml");
+    // An error takes the bar, in red, until dismissed; then the message is back.
+    h.state_mut().ui.error = Some("case.toml: cannot write: denied".into());
+    h.run();
+    h.get_by_label("Error: case.toml: cannot write: denied");
+    h.get_by_label("dismiss").click();
+    h.run();
+    assert_eq!(h.state().ui.error, None);
+    h.get_by_label("saved case.toml");
+    // A large design waits for "Run it" (then it is sent) or goes back.
+    let mut big = h.state().ui.case.clone();
+    big.mesh.spanwise = 70;
+    h.state_mut().ui.large = Some((big.clone(), "about 9 s".into()));
+    h.run();
+    h.get_by_label_contains("This design is large: about 9 s");
+    h.get_by_label("Run it").click();
+    h.run();
+    assert_eq!(set_cases(&h.state().actions), [&big]);
+    assert_eq!(h.state().ui.committed, big);
+    assert!(h.state().ui.large.is_none());
+}
+
+#[test]
+fn a_design_change_clears_the_stale_messages() {
+    let mut h = parameters_harness(spline_case());
+    h.state_mut().ui.status = "optimized: efficiency 0.4686 ...; now running it".into();
+    h.state_mut().ui.optimized = Some("optimized: efficiency 0.4686".into());
+    h.run();
+    type_into(&mut h, 2, "40");
+    assert_eq!(set_cases(&h.state().actions).len(), 1);
+    assert_eq!(h.state().ui.status, "");
+    assert_eq!(h.state().ui.optimized, None);
+}
+
+#[test]
+fn one_step_asks_for_one_accepted_iteration() {
+    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
+        |ui, s: &mut State| {
+            let a = ui::optimization(ui, &mut s.ui);
+            s.actions.extend(a);
+        },
+        State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
+    );
+    h.run();
+    h.get_by_label("One step").click();
+    h.run();
+    assert_eq!(h.state().actions, [Action::Worker(Command::OptimizeStep)]);
+    assert!(h.state().ui.optimizing.as_ref().is_some_and(|p| p.one_step));
+    // Its report: evaluation, best feasible efficiency, each constraint's margin.
+    h.state_mut().ui.optimizing = Some(ui::Progress {
+        evaluation: 2,
+        of: 20,
+        one_step: true,
+        efficiency: 0.31,
+        violation: 0.0,
+        best_feasible: Some(0.30),
+        constraints: vec![("lift".into(), 0.0), ("thrust".into(), 0.4), ("deflection KS".into(), -0.2)],
+    });
+    h.run();
+    h.get_by_label("one step: evaluation 2 of at most 20, efficiency 0.3100");
+    h.get_by_label("best feasible efficiency so far 0.3000");
+    assert_eq!(h.get_all_by_label("active").count(), 1, "lift, on its bound");
+    assert_eq!(h.get_all_by_label("violated").count(), 1, "KS");
+}
+
+#[test]
+fn efficiency_is_a_dash_with_its_reason_where_it_means_nothing() {
+    assert_eq!(ui::efficiency_text(0.5, 2.0, 0.25), "0.2500");
+    // The k = −5 run: negative thrust and power gave "efficiency 11.4".
+    assert_eq!(ui::efficiency_text(-1.2, -0.1, 11.4), "— (no thrust: CT ≤ 0)");
+    assert_eq!(ui::efficiency_text(0.3, -0.1, -3.0), "— (no power in: CP ≤ 0)");
+    assert_eq!(ui::efficiency_text(f64::NAN, 1.0, f64::NAN), "— (no thrust: CT ≤ 0)");
+}
+
+/// dη bars: one labelled scale per unit, beside the knots, and dη in each knot's
+/// tooltip.
+#[test]
+fn gradient_bars_carry_their_scale_and_the_tooltip_its_slope() {
+    let mut case = spline_case();
+    case.mesh.chordwise = 3;
+    case.mesh.spanwise = 4;
+    case.time.steps_per_period = 16;
+    let p = case.resolve().expect("resolves");
+    let g = flapwing::core::sensitivity::direct_gradients(&p, 7).expect("gradient");
+    let largest = g.efficiency.gradient.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let mut h = morphing_harness(case);
+    h.state_mut().ui.gradient = Some((1, g.clone()));
+    h.run();
+    h.get_by_label(&format!("bars: dη per deg, full height {largest:.2e}"));
+    h.get_by_label("twist1 knot 2").hover();
+    h.run();
+    let slope = format!("dη/d(knot) {:+.3e} per deg", g.efficiency.gradient[2]);
+    assert!(h.query_by_label_contains(&slope).is_some(), "no tooltip with {slope}");
 }

@@ -420,6 +420,54 @@ pub struct Case {
     /// The optimization problem.
     #[serde(default)]
     pub optimize: OptimizeCase,
+    /// How the window and `render` draw the case (no effect on any result).
+    #[serde(default, skip_serializing_if = "ViewCase::is_default")]
+    pub view: ViewCase,
+}
+
+/// `[view]`: how the case is drawn.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ViewCase {
+    /// How the wake is drawn.
+    pub wake: WakeDisplay,
+}
+
+impl ViewCase {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// How the wake is drawn (`[view] wake`, `render --wake`, the window's choice).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum WakeDisplay {
+    /// A translucent sheet coloured by the local vortex-sheet strength (the circulation
+    /// jump across ring edges), with the vortex cores as tubes.
+    #[default]
+    Sheet,
+    /// Every ring edge as a line coloured by its circulation jump, with the cores.
+    Filaments,
+    /// The tip (and, where the loading makes one, root) vortex cores alone.
+    Cores,
+    /// Opaque panels coloured by ring circulation (the drawing before the sheet).
+    Panels,
+}
+
+impl WakeDisplay {
+    /// Every mode, in the window's order.
+    pub const ALL: [Self; 4] = [Self::Sheet, Self::Filaments, Self::Cores, Self::Panels];
+
+    /// The name used in case files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sheet => "sheet",
+            Self::Filaments => "filaments",
+            Self::Cores => "cores",
+            Self::Panels => "panels",
+        }
+    }
 }
 
 impl Case {

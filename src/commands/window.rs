@@ -63,6 +63,9 @@ pub struct RenderArgs {
     /// for the case's time between frames, K steps of Δt, within 20 ms to 1 s).
     #[arg(long)]
     gif: bool,
+    /// How to draw the wake (default: the case's `view.wake`, "sheet").
+    #[arg(long, value_enum, value_name = "MODE")]
+    wake: Option<flapwing::case::WakeDisplay>,
 }
 
 #[cfg(feature = "gui")]
@@ -139,6 +142,7 @@ mod with_gui {
                 every: 1,
                 camera: None,
                 gif: false,
+                wake: None,
             };
             return render(args);
         }
@@ -158,7 +162,8 @@ mod with_gui {
         super::super::within_budget(path, &case.resolve()?, 0, args.budget)?;
         let run = RunDir::new(args.out.as_deref(), path, "-render", args.force)?;
         let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-        let opts = headless::RenderOptions { size, every: args.every, camera, progress, gif: args.gif };
+        let opts =
+            headless::RenderOptions { size, every: args.every, camera, progress, gif: args.gif, wake: args.wake };
         let m = headless::render(path, &case, run.path(), &opts)?;
         let dir = run.commit()?;
         say!(

@@ -43,6 +43,10 @@ pub enum Command {
     /// `flapwing optimize`), then run the result ([`Event::Optimized`]); progress comes
     /// as [`Event::OptimizerStep`]. [`Worker::stop_optimizing`] ends it early.
     Optimize(u32),
+    /// One accepted SLSQP iteration from the current design (its line search may
+    /// take several simulations, at most [`ONE_STEP_EVALUATIONS`]), then run the
+    /// result, as [`Command::Optimize`] does.
+    OptimizeStep,
     /// End the thread.
     Shutdown,
 }
@@ -69,6 +73,11 @@ pub enum Event {
         efficiency: f64,
         /// Largest constraint violation (0: feasible).
         violation: f64,
+        /// The best efficiency of a feasible point so far.
+        best_feasible: Option<f64>,
+        /// Each constraint there with its margin (≥ 0 where it holds), as
+        /// [`Problem::constraint_margins`] names them.
+        constraints: Vec<(String, f64)>,
     },
     /// An optimization ended; its design (the best feasible point, else the
     /// least-violating) is now the worker's design and is running.
@@ -261,7 +270,7 @@ impl Worker {
     /// Send a command; fails (without blocking) only if the queue is full or the
     /// thread is gone.
     pub fn send(&self, command: Command) -> Result<(), String> {
-        if matches!(command, Command::Optimize(_)) {
+        if matches!(command, Command::Optimize(_) | Command::OptimizeStep) {
             // A Stop pressed before this optimization starts must not carry over;
             // cleared here, not by the worker, so a Stop (or a Drop) after this point
             // is never erased.
@@ -404,7 +413,7 @@ impl Solver {
                         self.step_once = true;
                     }
                     Command::Reset => reset = true,
-                    Command::Gradient | Command::Optimize(_) => work.push(cmd),
+                    Command::Gradient | Command::Optimize(_) | Command::OptimizeStep => work.push(cmd),
                     Command::Shutdown => return,
                 }
             }
@@ -416,7 +425,8 @@ impl Solver {
             for w in work {
                 let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match w {
                     Command::Gradient => self.gradient(),
-                    Command::Optimize(n) => self.optimize(n),
+                    Command::Optimize(n) => self.optimize(n, None),
+                    Command::OptimizeStep => self.optimize(ONE_STEP_EVALUATIONS, Some(1)),
                     _ => {}
                 }));
                 if let Err(panic) = done {
@@ -485,7 +495,7 @@ impl Solver {
         (self.wake)();
     }
 
-    fn optimize(&mut self, evaluations: u32) {
+    fn optimize(&mut self, evaluations: u32, iterations: Option<usize>) {
         let Some(case) = self.case.clone() else { return };
         let problem =
             match case.resolve().and_then(|p| Ok((p, case.optimize_settings()?))).map_err(WorkerError::from).and_then(
@@ -510,22 +520,34 @@ impl Solver {
         let wake = Arc::clone(&self.wake);
         let stop = Arc::clone(&self.stop);
         let mut count = 0;
-        let outcome = optimize_until(
-            &problem,
-            &problem.start(),
-            evaluations,
-            &mut |e| {
-                count += 1;
-                let _ = events.send(Event::OptimizerStep {
-                    evaluation: count,
-                    of: evaluations,
-                    efficiency: e.efficiency(),
-                    violation: e.violation,
-                });
-                wake();
-            },
-            &|| stop.load(Ordering::Relaxed),
-        );
+        let mut best_feasible: Option<f64> = None;
+        let mut on_eval = |e: &crate::core::optimize::Evaluation| {
+            count += 1;
+            if e.violation <= CONSTRAINT_TOLERANCE && e.efficiency().is_finite() {
+                best_feasible = Some(best_feasible.map_or(e.efficiency(), |b| b.max(e.efficiency())));
+            }
+            let _ = events.send(Event::OptimizerStep {
+                evaluation: count,
+                of: evaluations,
+                efficiency: e.efficiency(),
+                violation: e.violation,
+                best_feasible,
+                constraints: problem.constraint_margins(&e.x, &e.g),
+            });
+            wake();
+        };
+        let stopped = || stop.load(Ordering::Relaxed);
+        let outcome = match iterations {
+            Some(n) => crate::core::optimize::optimize_iterations(
+                &problem,
+                &problem.start(),
+                evaluations,
+                n,
+                &mut on_eval,
+                &stopped,
+            ),
+            None => optimize_until(&problem, &problem.start(), evaluations, &mut on_eval, &stopped),
+        };
         // The same warnings as the command line's (a design is always the result here).
         for w in outcome.warnings(evaluations) {
             let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
@@ -661,9 +683,13 @@ impl From<crate::budget::TooLarge> for WorkerError {
     }
 }
 
+/// The most simulations "One step" ([`Command::OptimizeStep`]) spends on its line
+/// search.
+pub const ONE_STEP_EVALUATIONS: u32 = 20;
+
 /// The memory of the frames the window keeps of a run (one per step, each with the
 /// wake so far: about 16 bytes a node, both halves).
-fn frames_bytes(p: &crate::core::params::Params<f64>) -> f64 {
+pub fn frames_bytes(p: &crate::core::params::Params<f64>) -> f64 {
     let (n, steps) = (p.mesh.spanwise as f64 + 1.0, p.time.steps as f64);
     let wing = (p.mesh.chordwise as f64 + 1.0) * n;
     2.0 * 16.0 * (wing * steps + n * steps * (steps + 1.0) / 2.0)

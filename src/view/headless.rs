@@ -6,10 +6,11 @@
 //! sequence is steady: no camera jumps, colours comparable from frame to frame.
 
 use crate::case::Case;
+use crate::case::WakeDisplay;
 use crate::core::solver::Simulation;
 use crate::output;
 use crate::view::render::{Camera, Renderer, Target, headless_device};
-use crate::view::scene::{Frame, Mesh, Scales};
+use crate::view::scene::{Frame, Mesh, Scales, legend_bars};
 use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 use serde::Serialize;
@@ -29,6 +30,8 @@ pub struct RenderOptions {
     pub progress: bool,
     /// Also write the frames as `animation.gif`.
     pub gif: bool,
+    /// How the wake is drawn (`None`: as the case's `view.wake` says).
+    pub wake: Option<WakeDisplay>,
 }
 
 /// One written frame.
@@ -57,8 +60,11 @@ pub struct Manifest {
     pub camera: CameraEntry,
     /// The adapter that drew the frames.
     pub adapter: String,
-    /// The colour scales (the legend's): |ΔCp| and |Γ/(U c)| drawn at full colour.
+    /// The colour scales (the legend's): |ΔCp|, |Γ/(U c)| and |ΔΓ|/(U c) drawn at
+    /// full colour.
     pub colour_scales: ColourScales,
+    /// How the wake was drawn (`view.wake` or `--wake`).
+    pub wake: String,
     /// Frames, in order.
     pub frames: Vec<FrameEntry>,
     /// Seconds simulating.
@@ -82,6 +88,9 @@ pub struct ColourScales {
     pub dcp: f32,
     /// |Γ/(U c)| in the wake drawn at full colour (98th percentile over the last wake).
     pub gamma: f32,
+    /// Sheet strength |ΔΓ|/(U c) drawn at full colour and opacity (98th percentile
+    /// of the last wake's panels).
+    pub sheet: f32,
 }
 
 /// The camera, as written in the manifest.
@@ -147,13 +156,14 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     let simulate_seconds = started.elapsed().as_secs_f64();
 
     let last = frames.last().context("no frames")?;
-    let mut camera = Camera::fit(last, 0.0);
+    let mut camera = Camera::fit(last, 0.0, opts.size.0 as f32 / opts.size.1.max(1) as f32);
+    let wake = opts.wake.unwrap_or(case.view.wake);
     if let Some((az, el, d)) = opts.camera {
         camera.azimuth_deg = az;
         camera.elevation_deg = el;
         camera.distance_m = d * last.chord_m;
     }
-    let scales = Scales::from_values(dcp, &last.wake_gamma);
+    let scales = Scales::from_values(dcp, Some(last));
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let delay_ms = frame_delay_ms(sim.params().dt_s(), every);
     let mut gif = if opts.gif { Some(Animation::create(&out.join(ANIMATION), delay_ms)?) } else { None };
@@ -163,11 +173,11 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     let started = Instant::now();
     let mut entries = Vec::with_capacity(frames.len());
     for (k, frame) in frames.iter().enumerate() {
-        renderer.upload(&device, &queue, &Mesh::build(frame, scales));
+        renderer.upload(&device, &queue, &Mesh::build(frame, scales, wake, camera.eye().into()));
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         renderer.render(&queue, &mut enc, &target, &camera);
         queue.submit([enc.finish()]);
-        let img = frame_image(target.read_rgba(&device, &queue)?, frame, scales)?;
+        let img = frame_image(target.read_rgba(&device, &queue)?, frame, scales, wake)?;
         if let Some(g) = gif.as_mut() {
             g.push(&img)?;
         }
@@ -194,7 +204,8 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
             target_m: camera.target_m,
         },
         adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
-        colour_scales: ColourScales { dcp: scales.dcp, gamma: scales.gamma },
+        colour_scales: ColourScales { dcp: scales.dcp, gamma: scales.gamma, sheet: scales.sheet },
+        wake: wake.name().to_string(),
         frames_per_second: entries.len() as f64 / render_seconds.max(1e-9),
         frames: entries,
         simulate_seconds,
@@ -211,13 +222,19 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
 /// A rendered frame as PNG bytes, with its colour legend (ΔCp and Γ/(U c) at
 /// `scales`, as in the window) and its time written in: the `render` command's frames
 /// and the window's exported ones.
-pub fn frame_png(img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<Vec<u8>> {
-    encode_png(&frame_image(img, frame, scales)?)
+pub fn frame_png(img: image::RgbaImage, frame: &Frame, scales: Scales, wake: WakeDisplay) -> Result<Vec<u8>> {
+    encode_png(&frame_image(img, frame, scales, wake)?)
 }
 
-/// A rendered frame with its colour legend and its time written in.
-pub fn frame_image(mut img: image::RgbaImage, frame: &Frame, scales: Scales) -> Result<image::RgbaImage> {
-    let legend = [("wing \u{394}Cp", scales.dcp), ("wake \u{393}/(U c)", scales.gamma)];
+/// A rendered frame with its colour legend (as `wake` colours the wake) and its time
+/// written in.
+pub fn frame_image(
+    mut img: image::RgbaImage,
+    frame: &Frame,
+    scales: Scales,
+    wake: WakeDisplay,
+) -> Result<image::RgbaImage> {
+    let legend = legend_bars(scales, wake);
     crate::output::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
     Ok(img)
 }

@@ -35,32 +35,58 @@ pub struct Camera {
 }
 
 impl Camera {
-    /// The default view (from ahead, left and above) fitted to `frame`: wing and wake
-    /// inside the picture, and room for the wake to reach `wake_length_m` behind the
-    /// root leading edge (the length it will have at the end of the run).
-    pub fn fit(frame: &Frame, wake_length_m: f32) -> Self {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for v in frame.wing_nodes.iter().chain(&frame.wake_nodes) {
-            if v.iter().all(|x| x.is_finite()) {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(v[k]);
-                    hi[k] = hi[k].max(v[k]);
-                }
-            }
+    /// The default view (from ahead, left and above) fitted to `frame` in a picture
+    /// of `aspect` (width / height): wing and wake fill it, centred, with room for the
+    /// wake to reach `wake_length_m` behind the root leading edge (the length it will
+    /// have at the end of the run).
+    pub fn fit(frame: &Frame, wake_length_m: f32, aspect: f32) -> Self {
+        let mut points: Vec<Vec3> = frame
+            .wing_nodes
+            .iter()
+            .chain(&frame.wake_nodes)
+            .filter(|v| v.iter().all(|x| x.is_finite()))
+            .map(|v| Vec3::from(*v))
+            .collect();
+        if points.is_empty() {
+            points = vec![Vec3::splat(-1.0), Vec3::splat(1.0)];
         }
-        if !lo[0].is_finite() {
-            lo = [-1.0; 3];
-            hi = [1.0; 3];
+        let (lo, hi) = points.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), p| (l.min(*p), h.max(*p)));
+        if wake_length_m.is_finite() && wake_length_m > hi.x {
+            // The wake still to come: its far end, over the wing's span.
+            points.push(Vec3::new(wake_length_m, lo.y, 0.5 * (lo.z + hi.z)));
+            points.push(Vec3::new(wake_length_m, hi.y, 0.5 * (lo.z + hi.z)));
         }
-        if wake_length_m.is_finite() {
-            hi[0] = hi[0].max(wake_length_m);
-        }
-        let target = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])];
-        let diag = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
         let fov_deg: f32 = 35.0;
-        let distance = (0.55 * diag.max(frame.chord_m)) / (0.5 * fov_deg.to_radians()).tan();
-        Self { azimuth_deg: -140.0, elevation_deg: 28.0, distance_m: distance, target_m: target, fov_deg }
+        let mut cam = Self {
+            azimuth_deg: -140.0,
+            elevation_deg: 28.0,
+            distance_m: 1.0,
+            target_m: (0.5 * (lo + hi)).into(),
+            fov_deg,
+        };
+        // The points' extent across the view (right, up) and along it: centre the
+        // target on it and step back until the picture holds it with a margin.
+        let eye_dir = (cam.eye() - Vec3::from(cam.target_m)).normalize();
+        let right = Vec3::Z.cross(eye_dir).normalize_or_zero();
+        let up = eye_dir.cross(right);
+        let centre = Vec3::from(cam.target_m);
+        let (mut u, mut v, mut w) = ([f32::INFINITY, f32::NEG_INFINITY], [f32::INFINITY, f32::NEG_INFINITY], 0.0f32);
+        for p in &points {
+            let d = *p - centre;
+            let (pu, pv) = (d.dot(right), d.dot(up));
+            u = [u[0].min(pu), u[1].max(pu)];
+            v = [v[0].min(pv), v[1].max(pv)];
+            w = w.max(d.dot(eye_dir));
+        }
+        let target = centre + right * (0.5 * (u[0] + u[1])) + up * (0.5 * (v[0] + v[1]));
+        let half_u = (0.5 * (u[1] - u[0])).max(0.5 * frame.chord_m);
+        let half_v = (0.5 * (v[1] - v[0])).max(0.5 * frame.chord_m);
+        let tan = (0.5 * fov_deg.to_radians()).tan();
+        // 0.8: a margin; the nearest points (w in front of the target) look larger.
+        let distance = (half_v / (0.8 * tan)).max(half_u / (0.8 * tan * aspect.max(0.1))) + w;
+        cam.target_m = target.into();
+        cam.distance_m = if distance.is_finite() && distance > 0.0 { distance } else { 10.0 };
+        cam
     }
 
     /// Eye position (m).
@@ -221,10 +247,14 @@ impl Vertices {
 pub struct Renderer {
     triangles: wgpu::RenderPipeline,
     lines: wgpu::RenderPipeline,
+    sheet: wgpu::RenderPipeline,
+    filaments: wgpu::RenderPipeline,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     tri: Vertices,
     line: Vertices,
+    sheet_v: Vertices,
+    filament_v: Vertices,
 }
 
 impl Renderer {
@@ -263,8 +293,12 @@ impl Renderer {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
-        let make = |topology: wgpu::PrimitiveTopology, label: &str| {
+        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+        // Translucent: blended over what is drawn (the alpha channel stays 1), tested
+        // against the opaque depth but not writing it.
+        let blend =
+            wgpu::BlendState { color: wgpu::BlendState::ALPHA_BLENDING.color, alpha: wgpu::BlendComponent::OVER };
+        let make = |topology: wgpu::PrimitiveTopology, label: &str, translucent: bool| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
@@ -281,7 +315,7 @@ impl Renderer {
                 primitive: wgpu::PrimitiveState { topology, cull_mode: None, ..Default::default() },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
+                    depth_write_enabled: Some(!translucent),
                     depth_compare: Some(wgpu::CompareFunction::LessEqual),
                     stencil: Default::default(),
                     bias: Default::default(),
@@ -293,7 +327,7 @@ impl Renderer {
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format: COLOR_FORMAT,
-                        blend: None,
+                        blend: translucent.then_some(blend),
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
                 }),
@@ -301,15 +335,30 @@ impl Renderer {
                 cache: None,
             })
         };
-        let triangles = make(wgpu::PrimitiveTopology::TriangleList, "flapwing triangles");
-        let lines = make(wgpu::PrimitiveTopology::LineList, "flapwing lines");
-        Self { triangles, lines, uniforms, bind_group, tri: Vertices::default(), line: Vertices::default() }
+        let triangles = make(wgpu::PrimitiveTopology::TriangleList, "flapwing triangles", false);
+        let lines = make(wgpu::PrimitiveTopology::LineList, "flapwing lines", false);
+        let sheet = make(wgpu::PrimitiveTopology::TriangleList, "flapwing sheet", true);
+        let filaments = make(wgpu::PrimitiveTopology::LineList, "flapwing filaments", true);
+        Self {
+            triangles,
+            lines,
+            sheet,
+            filaments,
+            uniforms,
+            bind_group,
+            tri: Vertices::default(),
+            line: Vertices::default(),
+            sheet_v: Vertices::default(),
+            filament_v: Vertices::default(),
+        }
     }
 
     /// Upload a mesh (replaces the last one).
     pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &Mesh) {
         self.tri.upload(device, queue, &mesh.triangles);
         self.line.upload(device, queue, &mesh.lines);
+        self.sheet_v.upload(device, queue, &mesh.sheet);
+        self.filament_v.upload(device, queue, &mesh.filaments);
     }
 
     /// Draw the uploaded mesh into `target` as seen by `camera` (records into `encoder`).
@@ -345,7 +394,13 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.bind_group, &[]);
-        for (pipeline, v) in [(&self.triangles, &self.tri), (&self.lines, &self.line)] {
+        // Opaque first, then the translucent ones over them.
+        for (pipeline, v) in [
+            (&self.triangles, &self.tri),
+            (&self.lines, &self.line),
+            (&self.sheet, &self.sheet_v),
+            (&self.filaments, &self.filament_v),
+        ] {
             if let (Some(buf), true) = (&v.buffer, v.count > 0) {
                 pass.set_pipeline(pipeline);
                 pass.set_vertex_buffer(0, buf.slice(..));

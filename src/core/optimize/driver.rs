@@ -21,6 +21,33 @@ pub fn optimize_with(
     stop: &dyn Fn() -> bool,
     evaluate: &Evaluator,
 ) -> Outcome {
+    run(problem, x0, max_evals, None, on_eval, stop, evaluate)
+}
+
+/// [`super::optimize_until`] ending after `iterations` accepted SLSQP steps (each
+/// with its gradients: the accepted point is an iterate, and the run ends before the
+/// next line search's first trial point): the window's "One step".
+pub fn optimize_iterations(
+    problem: &Problem,
+    x0: &[f64],
+    max_evals: u32,
+    iterations: usize,
+    on_eval: &mut dyn FnMut(&Evaluation),
+    stop: &dyn Fn() -> bool,
+) -> Outcome {
+    let evaluate = |x: &[f64], gradient: bool| problem.evaluate_as(x, gradient);
+    run(problem, x0, max_evals, Some(iterations), on_eval, stop, &evaluate)
+}
+
+fn run(
+    problem: &Problem,
+    x0: &[f64],
+    max_evals: u32,
+    max_iterations: Option<usize>,
+    on_eval: &mut dyn FnMut(&Evaluation),
+    stop: &dyn Fn() -> bool,
+    evaluate: &Evaluator,
+) -> Outcome {
     let n = problem.variables.len();
     let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
     let bounds: Vec<(f64, f64)> = (0..n).map(|k| (problem.lower[k] / scale[k], problem.upper[k] / scale[k])).collect();
@@ -37,6 +64,7 @@ pub fn optimize_with(
         per,
         stop,
         evaluate,
+        max_iterations,
         state: RefCell::new(State {
             history: Vec::new(),
             best: None,
@@ -70,6 +98,7 @@ pub fn optimize_with(
     let status = match (&st.test.ended, &result) {
         _ if stop() => Status::Stopped,
         (Some(why), _) => Status::Converged(why.to_string()),
+        _ if max_iterations.is_some_and(|m| st.steps.accepted >= m) => Status::IterationLimit,
         (None, Ok((s, _, _))) => {
             use slsqp::SuccessStatus::{FtolReached, MaxEvalReached, Success, XtolReached};
             match s {
@@ -103,6 +132,8 @@ struct Driver<'a, 'e> {
     per: f64,
     stop: &'a dyn Fn() -> bool,
     evaluate: &'a Evaluator<'e>,
+    /// End after this many accepted steps ([`optimize_iterations`]).
+    max_iterations: Option<usize>,
     state: RefCell<State<'a>>,
 }
 
@@ -157,7 +188,17 @@ impl Driver<'_, '_> {
         {
             return Some(i);
         }
-        if st.test.ended.is_some() || (self.stop)() || !st.count_request(want_gradient, known, &self.scale) {
+        let enough = |st: &State<'_>| self.max_iterations.is_some_and(|m| st.steps.accepted >= m);
+        if st.test.ended.is_some()
+            || (self.stop)()
+            || enough(st)
+            || !st.count_request(want_gradient, known, &self.scale)
+        {
+            return None;
+        }
+        // The request was the next line search's first trial point, which showed the
+        // last one's step accepted: the limit is reached before evaluating it.
+        if enough(st) && want_gradient && known.is_none() {
             return None;
         }
         let result = (self.evaluate)(&x, want_gradient);

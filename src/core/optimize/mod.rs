@@ -19,7 +19,7 @@
 mod driver;
 mod problem;
 
-pub use driver::optimize_with;
+pub use driver::{optimize_iterations, optimize_with};
 pub use problem::{Limit, Problem, Settings, TABLE1_BOUNDS};
 
 use super::sensitivity::Gradients;
@@ -96,6 +96,8 @@ pub enum Status {
     EndedEarly(String),
     /// The caller's stop came first.
     Stopped,
+    /// The asked-for number of accepted steps was taken ([`optimize_iterations`]).
+    IterationLimit,
 }
 
 impl std::fmt::Display for Status {
@@ -105,6 +107,7 @@ impl std::fmt::Display for Status {
             Status::EvaluationLimit => f.write_str("MaxEvalReached"),
             Status::EndedEarly(why) => write!(f, "stopped: {why}"),
             Status::Stopped => f.write_str("stopped by the user"),
+            Status::IterationLimit => f.write_str("iteration limit"),
         }
     }
 }

@@ -374,6 +374,39 @@ impl Problem {
     }
 }
 
+impl Problem {
+    /// Each constraint at a point, by name, with its margin: minus its value in
+    /// the dimensionless form SLSQP sees (≥ 0 where it holds). "lift" and
+    /// "thrust" relative to their limits, "deflection KS" the largest over the
+    /// constrained steps, "amplitude NAME" for each `sin_cos` pair (`NAME` its
+    /// amplitude variable). For the window's optimization panel.
+    pub fn constraint_margins(&self, x: &[f64], g: &Gradients) -> Vec<(String, f64)> {
+        let values = self.constraints(x, g);
+        let mut out = Vec::new();
+        let mut k = 0;
+        for (name, on) in [("lift", self.settings.lift != Limit::None), ("thrust", self.settings.thrust != Limit::None)]
+        {
+            if on {
+                out.push((name.to_string(), -values[k].value));
+                k += 1;
+            }
+        }
+        let steps = self.deflection_steps().len();
+        if steps > 0 {
+            let worst = values[k..k + steps].iter().map(|f| f.value).fold(f64::NEG_INFINITY, f64::max);
+            out.push(("deflection KS".to_string(), -worst));
+            k += steps;
+        }
+        for slot in &self.slots {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                out.push((format!("amplitude {}", self.design[amplitude].name), -values[k].value));
+                k += 1;
+            }
+        }
+        out
+    }
+}
+
 /// A value for a message: nine decimals at most, trailing zeros dropped (an amplitude
 /// rebuilt from its sine and cosine parts reads 40, not 39.99999999999999).
 fn shown(v: f64) -> String {

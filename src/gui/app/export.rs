@@ -84,7 +84,8 @@ impl App {
             return;
         };
         let target = ex.target.get_or_insert_with(|| Target::new(&gpu.device, (1280, 720)));
-        gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales));
+        let wake = self.st.case.view.wake;
+        gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales, wake, cam.eye().into()));
         let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("export") });
         gpu.renderer.render(&gpu.queue, &mut enc, target, &cam);
         gpu.queue.submit([enc.finish()]);
@@ -102,7 +103,7 @@ impl App {
         let gif = ex.gif.as_mut();
         let written = target
             .read_rgba(&gpu.device, &gpu.queue)
-            .and_then(|img| frame_image(img, frame, self.scales))
+            .and_then(|img| frame_image(img, frame, self.scales, wake))
             .and_then(|img| {
                 if let Some(g) = gif {
                     g.push(&img)?;
@@ -115,6 +116,8 @@ impl App {
             self.export = None;
         } else {
             ex.next += 1;
+            self.st.status =
+                format!("exporting frame {} of {} to {}", ex.next, ex.frames.len(), run.target().display());
         }
         self.drawn = None;
     }

@@ -47,8 +47,8 @@ struct Gpu {
     target: Target,
 }
 
-/// What the 3D texture shows: design, step, camera, pixels, colour scales.
-type DrawnKey = (u64, usize, Camera, (u32, u32), Scales);
+/// What the 3D texture shows: design, step, camera, pixels, colour scales, wake drawing.
+type DrawnKey = (u64, usize, Camera, (u32, u32), Scales, crate::case::WakeDisplay);
 
 /// The workbench.
 pub struct App {
@@ -114,7 +114,7 @@ impl App {
             user_moved: false,
             drawn_panels: 0,
             gpu,
-            scales: Scales { dcp: 1.0, gamma: 1.0 },
+            scales: Scales { dcp: 1.0, gamma: 1.0, sheet: 1.0 },
             drawn: None,
             loop_clock: now,
             export: None,
@@ -191,7 +191,7 @@ impl App {
 
 impl eframe::App for App {
     /// The panels' colour: the side and bottom panels are drawn without a fill (see
-    /// [`panel_frame`]), over this.
+    /// `panel_frame`), over this.
     fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
         visuals.panel_fill.to_normalized_gamma_f32()
     }
@@ -214,22 +214,18 @@ impl eframe::App for App {
         self.snap = snap;
         let snap = self.snap.clone();
         let shown = snap.as_deref().map(|s| self.shown(s));
-        let mut actions = ui::shortcuts(ui.ctx(), &mut self.st, snap.as_deref());
+        let mut actions = ui::shortcuts(ui.ctx(), &mut self.st, snap.as_deref(), shown);
         let frame = panel_frame(ui.style());
+        // Every message in one place, below everything: nothing above the controls
+        // appears or goes, so nothing moves under the pointer.
+        egui::Panel::bottom("status").frame(frame).exact_size(26.0).show(ui, |ui| {
+            actions.extend(ui::status_bar(ui, &mut self.st));
+        });
         egui::Panel::left("controls").frame(frame).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("flapwing");
-                if let Some(e) = &self.st.error {
-                    ui.colored_label(egui::Color32::from_rgb(190, 20, 20), format!("Error: {e}"));
-                    if ui.small_button("dismiss").clicked() {
-                        self.st.error = None;
-                    }
-                }
-                if !self.st.status.is_empty() {
-                    ui.label(&self.st.status);
-                }
                 ui.separator();
-                actions.extend(ui::playback(ui, &mut self.st, snap.as_deref()));
+                actions.extend(ui::playback(ui, &mut self.st, snap.as_deref(), shown));
                 egui::CollapsingHeader::new("Case").default_open(true).show(ui, |ui| {
                     actions.extend(ui::parameters(ui, &mut self.st));
                 });
@@ -242,7 +238,7 @@ impl eframe::App for App {
                 egui::CollapsingHeader::new("Files").default_open(true).show(ui, |ui| {
                     actions.extend(ui::files(ui, &mut self.st));
                 });
-                ui.small("drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view");
+                ui.label("drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view");
             });
         });
         egui::Panel::bottom("plots").frame(frame).default_size(220.0).resizable(true).show(ui, |ui| {

@@ -5,7 +5,7 @@ use super::App;
 use super::blit::{self, Blit};
 use crate::gui::worker::{RunState, Snapshot};
 use crate::view::render::{Camera, Target};
-use crate::view::scene::{Frame, Mesh, Scales, diverging, scale_label};
+use crate::view::scene::{Frame, LegendBar, Mesh, legend_bars};
 use eframe::egui;
 use std::time::Instant;
 
@@ -41,7 +41,7 @@ impl App {
         let Some(frame) = shown.and_then(|k| s.frames.get(k)) else { return };
         // Fit once per design (room for the whole run's wake), unless the user moved the view.
         if self.camera.is_none() || (self.fitted != s.generation && !self.user_moved) {
-            self.camera = Some(Camera::fit(frame, s.wake_length_m as f32));
+            self.camera = Some(Camera::fit(frame, s.wake_length_m as f32, rect.width() / rect.height().max(1.0)));
             self.fitted = s.generation;
         }
         self.camera_input(ui, &response, rect);
@@ -60,7 +60,7 @@ impl App {
         }
         self.drawn_panels = frame.wake_panels();
         ui.painter().add(blit::shape(rect));
-        legend(ui, rect, self.scales);
+        legend(ui, rect, &legend_bars(self.scales, self.st.case.view.wake));
         ui.painter().text(
             rect.left_top() + egui::vec2(8.0, 8.0),
             egui::Align2::LEFT_TOP,
@@ -115,10 +115,11 @@ impl App {
             }
             self.drawn = None;
         }
-        let key = (generation, frame.step, cam, size, self.scales);
+        let wake = self.st.case.view.wake;
+        let key = (generation, frame.step, cam, size, self.scales, wake);
         if self.drawn != Some(key) {
             let t0 = Instant::now();
-            gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales));
+            gpu.renderer.upload(&gpu.device, &gpu.queue, &Mesh::build(frame, self.scales, wake, cam.eye().into()));
             let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("scene") });
             gpu.renderer.render(&gpu.queue, &mut enc, &gpu.target, &cam);
             gpu.queue.submit([enc.finish()]);
@@ -142,42 +143,31 @@ fn centred(ui: &egui::Ui, rect: egui::Rect, text: &str, size: f32) {
     );
 }
 
-/// The colour legend: ΔCp on the wing, Γ/(U c) in the wake.
-fn legend(ui: &egui::Ui, rect: egui::Rect, scales: Scales) {
+/// The colour legend: ΔCp on the wing, then what colours the wake; each bar drawn in
+/// thin horizontal strips (smooth, no gaps).
+fn legend(ui: &egui::Ui, rect: egui::Rect, bars: &[LegendBar]) {
     let painter = ui.painter_at(rect);
     let h = 140.0;
     let font = egui::FontId::proportional(12.0);
     let ink = egui::Color32::from_gray(30);
-    for (i, (name, s)) in [("wing ΔCp", scales.dcp), ("wake Γ/(U c)", scales.gamma)].into_iter().enumerate() {
-        let x = rect.right() - 130.0 + 62.0 * i as f32;
+    let step = crate::view::scene::LEGEND_STEP;
+    let left = rect.right() - 68.0 - step * (bars.len() as f32 - 1.0);
+    for (i, bar) in bars.iter().enumerate() {
+        let x = left + step * i as f32;
         let top = rect.top() + 40.0;
-        let n = 32;
+        let n = 70;
+        let mut mesh = egui::Mesh::default();
         for k in 0..n {
-            let v = 1.0 - 2.0 * (k as f32 + 0.5) / n as f32;
-            let [r, g, b] = diverging(v);
+            let [r, g, b] = bar.colour((k as f32 + 0.5) / n as f32);
             let c = egui::Color32::from_rgb((r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8);
             let y0 = top + h * k as f32 / n as f32;
-            painter.rect_filled(
-                egui::Rect::from_min_size(egui::pos2(x, y0), egui::vec2(14.0, h / n as f32 + 0.5)),
-                0.0,
-                c,
-            );
+            mesh.add_colored_rect(egui::Rect::from_min_size(egui::pos2(x, y0), egui::vec2(14.0, h / n as f32)), c);
         }
-        painter.text(egui::pos2(x + 7.0, top - 4.0), egui::Align2::CENTER_BOTTOM, name, font.clone(), ink);
-        painter.text(
-            egui::pos2(x + 17.0, top),
-            egui::Align2::LEFT_TOP,
-            format!("+{}", scale_label(s)),
-            font.clone(),
-            ink,
-        );
-        painter.text(egui::pos2(x + 17.0, top + h * 0.5), egui::Align2::LEFT_CENTER, "0", font.clone(), ink);
-        painter.text(
-            egui::pos2(x + 17.0, top + h),
-            egui::Align2::LEFT_BOTTOM,
-            format!("-{}", scale_label(s)),
-            font.clone(),
-            ink,
-        );
+        painter.add(mesh);
+        painter.text(egui::pos2(x + 7.0, top - 4.0), egui::Align2::CENTER_BOTTOM, bar.name, font.clone(), ink);
+        let [hi, mid, lo] = bar.labels();
+        painter.text(egui::pos2(x + 17.0, top), egui::Align2::LEFT_TOP, hi, font.clone(), ink);
+        painter.text(egui::pos2(x + 17.0, top + h * 0.5), egui::Align2::LEFT_CENTER, mid, font.clone(), ink);
+        painter.text(egui::pos2(x + 17.0, top + h), egui::Align2::LEFT_BOTTOM, lo, font.clone(), ink);
     }
 }

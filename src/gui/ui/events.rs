@@ -1,7 +1,7 @@
 //! What the worker's events do to the UI state: a function of the state and the
 //! event alone, so it is tested without a window.
 
-use super::UiState;
+use super::{Progress, UiState};
 use crate::gui::worker::Event;
 
 /// What the window does beyond the state after an event.
@@ -20,8 +20,11 @@ impl UiState {
         match e {
             Event::Finished { means, seconds, .. } => {
                 self.status = format!(
-                    "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {:.4}",
-                    means.cl, means.ct, means.cp, means.efficiency
+                    "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {}",
+                    means.cl,
+                    means.ct,
+                    means.cp,
+                    super::efficiency_text(means.ct, means.cp, means.efficiency)
                 );
                 return Reaction::RunDone;
             }
@@ -41,8 +44,10 @@ impl UiState {
                     self.gradient = Some((generation, *gradients));
                 }
             }
-            Event::OptimizerStep { evaluation, of, efficiency, violation } => {
-                self.optimizing = Some((evaluation, of, efficiency, violation));
+            Event::OptimizerStep { evaluation, of, efficiency, violation, best_feasible, constraints } => {
+                let one_step = self.optimizing.as_ref().is_some_and(|p| p.one_step);
+                self.optimizing =
+                    Some(Progress { evaluation, of, one_step, efficiency, violation, best_feasible, constraints });
             }
             Event::Optimized { case, efficiency, baseline, feasible, status } => {
                 self.optimizing = None;
@@ -50,10 +55,12 @@ impl UiState {
                 self.case = *case;
                 self.view = None;
                 self.gradient = None;
-                self.optimized = Some(format!(
+                let result = format!(
                     "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
                     if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
-                ));
+                );
+                self.status = result.clone();
+                self.optimized = Some(result);
             }
         }
         Reaction::None
@@ -77,7 +84,7 @@ mod tests {
     fn a_job_that_ended_stops_looking_busy_and_a_notice_does_not() {
         let mut st = state();
         st.gradient_pending = true;
-        st.optimizing = Some((3, 20, 0.3, 0.0));
+        st.optimizing = Some(Progress::starting(20, false));
         st.on_event(Event::Notice("optimize: the start's ...".into()), Some(1));
         assert!(st.gradient_pending && st.optimizing.is_some());
         let error = WorkerError::NoDesignVariable;

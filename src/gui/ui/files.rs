@@ -7,11 +7,10 @@ use std::path::PathBuf;
 /// Save, load, export.
 pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut out = Vec::new();
+    // Two rows, each a path and its buttons, so the panel fits a 800-pixel window.
     ui.horizontal(|ui| {
         let l = ui.label("Case file");
-        ui.text_edit_singleline(&mut st.case_path).labelled_by(l.id);
-    });
-    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut st.case_path).desired_width(130.0)).labelled_by(l.id);
         if ui.button("Save").on_hover_text("Ctrl+S").clicked() {
             out.push(Action::Save(PathBuf::from(&st.case_path)));
         }
@@ -20,15 +19,15 @@ pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         }
     });
     ui.horizontal(|ui| {
-        let l = ui.label("PNG folder");
-        ui.text_edit_singleline(&mut st.export_dir).labelled_by(l.id);
+        let l = ui.label("Frames to");
+        ui.add(egui::TextEdit::singleline(&mut st.export_dir).desired_width(80.0)).labelled_by(l.id);
+        if ui
+            .button("Export last cycle (PNG + GIF)")
+            .on_hover_text("Ctrl+E: the last cycle as PNG frames and a looping animation.gif in this folder")
+            .clicked()
+        {
+            out.push(Action::Export(PathBuf::from(&st.export_dir)));
+        }
     });
-    if ui
-        .button("Export last cycle (PNG + GIF)")
-        .on_hover_text("Ctrl+E: PNG frames and a looping animation.gif")
-        .clicked()
-    {
-        out.push(Action::Export(PathBuf::from(&st.export_dir)));
-    }
     out
 }

@@ -1,42 +1,102 @@
 //! The load plots: C_L, C_T and C_P against t/T or the flapping angle.
+//!
+//! The y range is that of the averaging window (the cycle the means are taken over),
+//! so the impulsive start's spike (C_P of tens) does not squash the cycle; the
+//! start-up is drawn but clipped, and a toggle takes it in.
 
-use super::{UiState, XAxis};
-use crate::gui::worker::Snapshot;
+use super::{UiState, XAxis, efficiency_text};
+use crate::gui::worker::{LoadRow, Snapshot};
 use eframe::egui;
 
-/// Lift, thrust and power of the computed steps, the shown step marked; the means.
+/// The y range that shows `rows` with a 10 % margin (`None` without a finite value).
+pub fn y_range(rows: &[LoadRow]) -> Option<(f64, f64)> {
+    let (lo, hi) = rows
+        .iter()
+        .flat_map(|r| [r.cl, r.ct, r.cp])
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return None;
+    }
+    let pad = 0.1 * (hi - lo).max(1e-3);
+    Some((lo - pad, hi + pad))
+}
+
+/// Lift, thrust and power of the computed steps, the shown step marked, the
+/// averaging window shaded; the means.
 pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown: Option<usize>) {
     ui.horizontal(|ui| {
         ui.label("x axis:");
         ui.selectable_value(&mut st.x_axis, XAxis::Time, "t/T");
         ui.selectable_value(&mut st.x_axis, XAxis::Flap, "flapping angle");
+        ui.checkbox(&mut st.show_startup, "whole start-up")
+            .on_hover_text("the y range takes in the impulsive start too (else: the averaging window's)");
         if let Some(m) = snap.and_then(|s| s.means) {
             ui.separator();
             ui.strong(format!(
-                "cycle means: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {:.4}",
-                m.cl, m.ct, m.cp, m.efficiency
+                "cycle means: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {}",
+                m.cl,
+                m.ct,
+                m.cp,
+                efficiency_text(m.ct, m.cp, m.efficiency)
             ));
         }
     });
     let x_axis = st.x_axis;
-    let xs = |r: &crate::gui::worker::LoadRow| if x_axis == XAxis::Time { r.t_over_t } else { r.flap_deg };
+    let xs = |r: &LoadRow| if x_axis == XAxis::Time { r.t_over_t } else { r.flap_deg };
+    // Step 0 has no loads (Γ = 0): start at step 1.
+    let rows = snap.and_then(|s| s.history.get(1..)).unwrap_or(&[]);
+    let from = snap.map_or(usize::MAX, |s| s.average_from.max(1));
+    let window = snap.and_then(|s| s.history.get(from..)).unwrap_or(&[]);
+    // The averaging window's, once it has two steps; before, all but the first few
+    // steps (the impulsive start); with the toggle, everything.
+    let range = if st.show_startup {
+        y_range(rows)
+    } else if window.len() >= 2 {
+        y_range(window)
+    } else {
+        y_range(rows.get(3..).unwrap_or(&[])).or_else(|| y_range(rows))
+    };
+    let x_range = snap.map(|s| {
+        let total = s.total_steps.max(1) as f64 / s.steps_per_period.max(1) as f64;
+        match x_axis {
+            XAxis::Time => (0.0, total),
+            XAxis::Flap => {
+                let (lo, hi) = rows
+                    .iter()
+                    .map(|r| r.flap_deg)
+                    .filter(|v| v.is_finite())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+                if lo < hi { (lo - 2.0, hi + 2.0) } else { (-1.0, 1.0) }
+            }
+        }
+    });
     egui_plot::Plot::new("loads")
         .legend(egui_plot::Legend::default())
         .x_axis_label(if x_axis == XAxis::Time { "t/T" } else { "flapping angle (deg)" })
+        .y_axis_label("CL, CT, CP (–)")
         .allow_drag(false)
         .allow_scroll(false)
+        .allow_zoom(false)
+        .allow_boxed_zoom(false)
         // No fill under the plot: the panel colour shows through (a software
         // rasterizer spends a tenth of a frame blending that rectangle).
         .show_background(false)
         .show(ui, |p| {
             let Some(s) = snap else { return };
-            // Step 0 has no loads (Γ = 0): start at step 1.
-            let rows = s.history.get(1..).unwrap_or(&[]);
-            for (name, f) in [
-                ("CL", (|r: &crate::gui::worker::LoadRow| r.cl) as fn(&crate::gui::worker::LoadRow) -> f64),
-                ("CT", |r| r.ct),
-                ("CP", |r| r.cp),
-            ] {
+            if let (Some((y0, y1)), Some((x0, x1))) = (range, x_range) {
+                p.set_plot_bounds(egui_plot::PlotBounds::from_min_max([x0, y0], [x1, y1]));
+            }
+            // The averaging window, in time: from its first step to the run's end.
+            if x_axis == XAxis::Time && s.average_from < s.total_steps.max(1) {
+                let spp = s.steps_per_period.max(1) as f64;
+                let span = s.average_from as f64 / spp..=s.total_steps as f64 / spp;
+                p.span(
+                    egui_plot::Span::new("averaging window", span)
+                        .fill(egui::Color32::from_rgba_unmultiplied(120, 160, 255, 28)),
+                );
+            }
+            for (name, f) in [("CL", (|r: &LoadRow| r.cl) as fn(&LoadRow) -> f64), ("CT", |r| r.ct), ("CP", |r| r.cp)] {
                 let pts: Vec<[f64; 2]> = rows.iter().map(|r| [xs(r), f(r)]).collect();
                 p.line(egui_plot::Line::new(name, pts));
             }

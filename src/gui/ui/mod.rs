@@ -14,6 +14,7 @@ mod morphing;
 mod optimization;
 mod parameters;
 mod playback;
+mod status;
 
 pub use events::Reaction;
 pub use files::files;
@@ -22,6 +23,7 @@ pub use morphing::{KNOT_RADIUS, SPLINE_HEIGHT, knot_position, morphing, spline_e
 pub use optimization::optimization;
 pub use parameters::parameters;
 pub use playback::{playback, shortcuts};
+pub use status::{ERROR_RED, status_bar};
 
 use crate::case::Case;
 use crate::core::sensitivity::Gradients;
@@ -80,12 +82,25 @@ pub struct UiState {
     pub gradient: Option<(u64, Gradients)>,
     /// Simulations per optimization request.
     pub optimize_evaluations: u32,
-    /// The running optimization's last report: (evaluation, of, efficiency, violation).
-    pub optimizing: Option<(usize, u32, f64, f64)>,
+    /// The running optimization's last report.
+    pub optimizing: Option<Progress>,
     /// The last optimization's outcome, in words.
     pub optimized: Option<String>,
     /// A gradient was asked for and has not arrived.
     pub gradient_pending: bool,
+    /// Fields whose last edit was refused (outside the field's range, or not a
+    /// number), by label, with the reason: drawn in red, not sent.
+    pub invalid: std::collections::BTreeMap<&'static str, String>,
+    /// The text last typed into a number field, by label, as parsed (or the text,
+    /// when it is not a number); judged when the edit ends.
+    pub typed: Option<(&'static str, Result<f64, String>)>,
+    /// A design whose run would take long, waiting for "Run it" in the status bar:
+    /// the design and its estimate in words.
+    pub large: Option<(Case, String)>,
+    /// The loads plot's y range takes in the start-up transient too.
+    pub show_startup: bool,
+    /// The best feasible efficiency of the running optimization so far.
+    pub best_feasible: Option<f64>,
 }
 
 impl UiState {
@@ -106,27 +121,111 @@ impl UiState {
             optimizing: None,
             optimized: None,
             gradient_pending: false,
+            invalid: Default::default(),
+            typed: None,
+            large: None,
+            show_startup: false,
+            best_feasible: None,
         }
     }
 
-    /// Validate the edited design and, if it resolves, the action that runs it.
+    /// Validate the edited design and, if it resolves, the action that runs it. A
+    /// design whose run is estimated to take longer than [`LONG_RUN_S`] waits in the
+    /// status bar for "Run it" instead (the estimate is the command line's).
     pub(super) fn commit(&mut self) -> Option<Action> {
         if self.case == self.committed {
             return None;
         }
         match self.case.resolve() {
-            Ok(_) => {
-                self.error = None;
-                self.view = None;
-                self.gradient = None;
-                self.committed = self.case.clone();
-                Some(Action::Worker(Command::SetCase(Box::new(self.case.clone()))))
-            }
+            Ok(params) => match crate::budget::plan(&params, 0, crate::gui::worker::frames_bytes(&params), false) {
+                Ok(p) if p.seconds.is_some_and(|s| s > LONG_RUN_S) => {
+                    self.error = None;
+                    self.large = Some((self.case.clone(), p.summary));
+                    None
+                }
+                Ok(_) => Some(self.send_design()),
+                Err(e) => {
+                    self.error = Some(format!("{e}; the last design runs on"));
+                    None
+                }
+            },
             Err(e) => {
                 self.error = Some(e.to_string());
                 None
             }
         }
+    }
+
+    /// Send the edited design: what was said about the last one is stale now.
+    fn send_design(&mut self) -> Action {
+        self.error = None;
+        self.large = None;
+        self.status.clear();
+        self.optimized = None;
+        self.view = None;
+        self.gradient = None;
+        self.committed = self.case.clone();
+        Action::Worker(Command::SetCase(Box::new(self.case.clone())))
+    }
+
+    /// "Run it": send the large design waiting for confirmation.
+    pub fn run_large(&mut self) -> Option<Action> {
+        let (case, _) = self.large.take()?;
+        self.case = case;
+        Some(self.send_design())
+    }
+
+    /// "Keep the last design": the edit goes back to the design that runs.
+    pub fn cancel_large(&mut self) {
+        self.large = None;
+        self.case = self.committed.clone();
+        self.status = "kept the last design".into();
+    }
+}
+
+/// A running optimization as its last evaluation left it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Progress {
+    /// Evaluations so far (0: starting).
+    pub evaluation: usize,
+    /// The evaluation limit.
+    pub of: u32,
+    /// "One step": one accepted SLSQP iteration.
+    pub one_step: bool,
+    /// The last evaluation's efficiency.
+    pub efficiency: f64,
+    /// Its largest constraint violation (0: feasible).
+    pub violation: f64,
+    /// The best feasible efficiency so far.
+    pub best_feasible: Option<f64>,
+    /// Each constraint with its margin there (≥ 0 where it holds).
+    pub constraints: Vec<(String, f64)>,
+}
+
+impl Progress {
+    /// An optimization asked for and not yet reported on.
+    pub fn starting(of: u32, one_step: bool) -> Self {
+        Self { of, one_step, efficiency: f64::NAN, violation: f64::NAN, ..Self::default() }
+    }
+}
+
+/// A constraint whose margin is below this (its own dimensionless units) is drawn
+/// as active: on its bound, or past it.
+pub const ACTIVE_MARGIN: f64 = 1e-3;
+
+/// A design edit estimated to run longer than this (seconds) asks first.
+pub const LONG_RUN_S: f64 = 5.0;
+
+/// The efficiency as the window writes it: "—" with the reason where it means
+/// nothing (no thrust, or no power put in).
+pub fn efficiency_text(ct: f64, cp: f64, efficiency: f64) -> String {
+    // NaN counts as neither: the efficiency is then not a number either.
+    if ct.is_nan() || ct <= 0.0 {
+        "— (no thrust: CT ≤ 0)".into()
+    } else if cp.is_nan() || cp <= 0.0 {
+        "— (no power in: CP ≤ 0)".into()
+    } else {
+        format!("{efficiency:.4}")
     }
 }
 

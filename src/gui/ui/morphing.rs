@@ -20,6 +20,17 @@ enum Kind {
 pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
+    // One bar scale per unit (the twists' dη/deg, the bends' dη/chord), so bars of
+    // two editors in one unit compare: the largest |dη| among their knots.
+    let scale_of = |unit: &str| {
+        grad.as_ref().map_or(0.0, |g| {
+            g.variables
+                .iter()
+                .zip(&g.efficiency.gradient)
+                .filter(|(v, _)| v.mode.case_unit() == unit && matches!(v.coefficient, Coefficient::Knot(_)))
+                .fold(0.0f64, |m, (_, d)| m.max(d.abs()))
+        })
+    };
     for m in Mode::ALL {
         let (name, unit) = (m.name(), m.case_unit());
         // The case's own bound (its `[optimize]` section; Table 1 by default).
@@ -89,7 +100,8 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             }
             Kind::Spline => {
                 if let Some(k) = knots.as_mut() {
-                    commit |= spline_editor(ui, name, k, *bound, unit, knot_gradient.as_deref());
+                    let bars = knot_gradient.as_deref().map(|g| (g, scale_of(unit)));
+                    commit |= spline_editor(ui, name, k, *bound, unit, bars);
                 }
             }
         }
@@ -135,16 +147,19 @@ pub fn knot_position(rect: Rect, k: usize, n: usize, value: f64, bound: f64) -> 
 
 /// A periodic spline over t/T in [0, 1] with draggable knots, clamped to ±`bound`
 /// (the bounds are the editor's top and bottom); knot `k` is labelled `"{name} knot {k}"`
-/// for accessibility (and tests). `gradient` (one value per knot)
-/// draws as bars at the knots. Returns true when a drag ends (commit).
+/// for accessibility (and tests). `gradient` (dη per knot, and the |dη| drawn at
+/// the full bar height, shared by the editors of one unit) draws as bars beside the
+/// knots, labelled with their scale, and goes into each knot's tooltip. Returns true
+/// when a drag ends (commit).
 pub fn spline_editor(
     ui: &mut egui::Ui,
     name: &str,
     knots: &mut [f64],
     bound: f64,
     unit: &str,
-    gradient: Option<&[f64]>,
+    gradient: Option<(&[f64], f64)>,
 ) -> bool {
+    let gradient = gradient.filter(|(g, _)| g.len() == knots.len());
     let n = knots.len();
     let id = egui::Id::unique(("spline", name));
     let width = ui.available_width().max(120.0);
@@ -167,7 +182,8 @@ pub fn spline_editor(
         }
         let label = format!("{name} knot {k}");
         r.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, &label));
-        r.on_hover_text(format!("knot {k} at t/T = {:.3}: {:.3} {unit}", k as f64 / n as f64, knots[k]));
+        let slope = gradient.map_or(String::new(), |(g, _)| format!("; dη/d(knot) {:+.3e} per {unit}", g[k]));
+        r.on_hover_text(format!("knot {k} at t/T = {:.3}: {:.3} {unit}{slope}", k as f64 / n as f64, knots[k]));
     }
     let painter = ui.painter_at(rect);
     let visuals = ui.visuals();
@@ -180,7 +196,7 @@ pub fn spline_editor(
             Stroke::new(1.0, Color32::from_rgb(200, 80, 80)),
         );
     }
-    let font = egui::FontId::proportional(10.0);
+    let font = egui::FontId::proportional(12.0);
     painter.text(
         inner.left_top(),
         egui::Align2::LEFT_TOP,
@@ -196,16 +212,27 @@ pub fn spline_editor(
         visuals.text_color(),
     );
     painter.text(inner.right_bottom(), egui::Align2::RIGHT_BOTTOM, "t/T = 1", font, visuals.text_color());
-    if let Some(g) = gradient.filter(|g| g.len() == n) {
-        let gmax = g.iter().fold(1e-12f64, |m, x| m.max(x.abs()));
+    if let Some((g, scale)) = gradient {
+        let gmax = scale.max(1e-300);
+        // Beside the knot (its radius and a gap), so the knot does not hide the bar.
+        let dx = KNOT_RADIUS + 4.0;
         for k in 0..n {
             let base = knot_position(inner, k, n, 0.0, bound);
-            let tip = Pos2::new(base.x + 4.0, base.y - (g[k] / gmax) as f32 * 0.45 * inner.height());
-            painter.line_segment(
-                [Pos2::new(base.x + 4.0, base.y), tip],
-                Stroke::new(4.0, Color32::from_rgb(240, 160, 40)),
-            );
+            let tip = Pos2::new(base.x + dx, base.y - (g[k] / gmax) as f32 * 0.45 * inner.height());
+            painter
+                .line_segment([Pos2::new(base.x + dx, base.y), tip], Stroke::new(4.0, Color32::from_rgb(240, 160, 40)));
         }
+        let text = format!("bars: dη per {unit}, full height {gmax:.2e}");
+        let at = painter.text(
+            inner.right_top(),
+            egui::Align2::RIGHT_TOP,
+            &text,
+            egui::FontId::proportional(12.0),
+            Color32::from_rgb(240, 160, 40),
+        );
+        // Painted text has no accessibility node of its own: give it one.
+        ui.interact(at, id.with("scale"), Sense::hover())
+            .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &text));
     }
     let samples = 120;
     let curve: Vec<Pos2> = (0..=samples)

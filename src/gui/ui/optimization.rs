@@ -1,8 +1,14 @@
 //! The gradient and optimizer controls and their results.
+//!
+//! Everything below the buttons lives in a block of fixed height, so nothing under
+//! it moves when a gradient or an optimizer report appears or goes.
 
-use super::{Action, UiState};
+use super::{ACTIVE_MARGIN, Action, ERROR_RED, Progress, UiState, efficiency_text};
 use crate::gui::worker::Command;
 use eframe::egui;
+
+/// Lines of the results block (an optimizer's report, or a gradient's list).
+pub const RESULT_LINES: f32 = 6.0;
 
 /// Gradient and optimization controls.
 pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
@@ -22,27 +28,37 @@ pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             .labelled_by(l.id);
     });
     ui.horizontal(|ui| {
-        if ui.add_enabled(!busy, egui::Button::new("One step")).on_hover_text("one SLSQP simulation").clicked() {
-            st.optimizing = Some((0, 1, f64::NAN, f64::NAN));
-            out.push(Action::Worker(Command::Optimize(1)));
+        if ui
+            .add_enabled(!busy, egui::Button::new("One step"))
+            .on_hover_text("one accepted SLSQP iteration from this design (its line search: a few simulations)")
+            .clicked()
+        {
+            st.optimizing = Some(Progress::starting(crate::gui::worker::ONE_STEP_EVALUATIONS, true));
+            out.push(Action::Worker(Command::OptimizeStep));
         }
         if ui.add_enabled(!busy, egui::Button::new("Optimize")).on_hover_text("O").clicked() {
-            st.optimizing = Some((0, st.optimize_evaluations, f64::NAN, f64::NAN));
+            st.optimizing = Some(Progress::starting(st.optimize_evaluations, false));
             out.push(Action::Worker(Command::Optimize(st.optimize_evaluations)));
         }
         if ui.add_enabled(st.optimizing.is_some(), egui::Button::new("Stop")).clicked() {
             out.push(Action::StopOptimizing);
         }
     });
-    if let Some((i, n, eta, v)) = st.optimizing {
-        let status = if v.is_nan() {
-            "starting".to_string()
-        } else if v <= crate::core::optimize::CONSTRAINT_TOLERANCE {
-            "constraints met".into()
-        } else {
-            format!("constraints violated by {v:.2e}")
-        };
-        ui.label(format!("optimizing: simulation {i}/{n}, efficiency {eta:.4}, {status}"));
+    let line = ui.text_style_height(&egui::TextStyle::Body) + ui.spacing().item_spacing.y;
+    egui::ScrollArea::vertical()
+        .id_salt("optimization results")
+        .auto_shrink([false, false])
+        .max_height(RESULT_LINES * line)
+        .min_scrolled_height(RESULT_LINES * line)
+        .show(ui, |ui| results(ui, st));
+    out
+}
+
+/// The optimizer's report while it runs, else its last result and the gradient.
+fn results(ui: &mut egui::Ui, st: &UiState) {
+    if let Some(p) = &st.optimizing {
+        progress(ui, p);
+        return;
     }
     if let Some(s) = &st.optimized {
         ui.label(s);
@@ -50,13 +66,47 @@ pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     if st.gradient_pending {
         ui.label("computing the gradient...");
     } else if let Some((_, g)) = &st.gradient {
-        ui.label(format!("efficiency {:.4}; dη per variable:", g.efficiency.value));
-        for (v, d) in g.variables.iter().zip(&g.efficiency.gradient).take(8) {
-            ui.small(format!("{}: {d:+.3e}", v.name));
-        }
-        if g.variables.len() > 8 {
-            ui.small(format!("(and {} more, drawn as bars on the knots)", g.variables.len() - 8));
-        }
+        ui.label(format!(
+            "efficiency {}; dη per variable:",
+            efficiency_text(g.ct.value, g.cp.value, g.efficiency.value)
+        ));
+        egui::Grid::new("gradient list").num_columns(2).show(ui, |ui| {
+            for (v, d) in g.variables.iter().zip(&g.efficiency.gradient) {
+                ui.label(&v.name);
+                ui.label(format!("{d:+.3e}"));
+                ui.end_row();
+            }
+        });
+    } else if st.optimized.is_none() {
+        ui.weak("Gradient: dη for every design variable, drawn on the knots. One step: one accepted SLSQP iteration.");
     }
-    out
+}
+
+/// A running optimization: evaluation, efficiency, best feasible efficiency, and
+/// each constraint's margin (red where violated, marked where active).
+fn progress(ui: &mut egui::Ui, p: &Progress) {
+    let what = if p.one_step { "one step" } else { "optimizing" };
+    if p.evaluation == 0 {
+        ui.label(format!("{what}: evaluating the start..."));
+        return;
+    }
+    ui.label(format!("{what}: evaluation {} of at most {}, efficiency {:.4}", p.evaluation, p.of, p.efficiency));
+    ui.label(match p.best_feasible {
+        Some(b) => format!("best feasible efficiency so far {b:.4}"),
+        None => "no feasible point yet".to_string(),
+    });
+    egui::Grid::new("constraints").num_columns(3).show(ui, |ui| {
+        for (name, margin) in &p.constraints {
+            ui.label(name);
+            let text = format!("margin {margin:+.2e}");
+            if *margin < -crate::core::optimize::CONSTRAINT_TOLERANCE {
+                ui.colored_label(ERROR_RED, text);
+                ui.colored_label(ERROR_RED, "violated");
+            } else {
+                ui.label(text);
+                ui.label(if *margin < ACTIVE_MARGIN { "active" } else { "" });
+            }
+            ui.end_row();
+        }
+    });
 }

@@ -1,42 +1,185 @@
 //! The case's parameters that are not the morphing: flight, flapping, mesh, time.
+//!
+//! Each number field has a range. An edit that ends outside it, or that is not a
+//! number, is not clamped or dropped in silence: the field goes back to the design
+//! that runs, is outlined in red, and the reason with the accepted range is written
+//! under the fields; nothing is sent.
 
-use super::{Action, UiState, ended};
+use super::{Action, ERROR_RED, UiState, ended};
+use crate::case::Case;
 use eframe::egui;
+use std::cell::RefCell;
+
+/// A number field: its label, where its value lives in a case, its range, drag speed
+/// and unit.
+struct Field<T> {
+    label: &'static str,
+    value: fn(&mut Case) -> &mut T,
+    range: (f64, f64),
+    speed: f64,
+    suffix: &'static str,
+}
 
 /// Case parameters: flight, kinematics, resolution, wake.
 pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
+        let floats: [Field<f64>; 5] = [
+            Field {
+                label: "Reduced frequency k",
+                value: |c| &mut c.flight.reduced_frequency,
+                range: (0.01, 5.0),
+                speed: 0.01,
+                suffix: "",
+            },
+            Field {
+                label: "Flapping amplitude",
+                value: |c| &mut c.flapping.amplitude_deg,
+                range: (0.0, 80.0),
+                speed: 1.0,
+                suffix: "°",
+            },
+            Field {
+                label: "Root pitch",
+                value: |c| &mut c.flight.root_pitch_deg,
+                range: (-30.0, 30.0),
+                speed: 0.2,
+                suffix: "°",
+            },
+            Field {
+                label: "Aspect ratio",
+                value: |c| &mut c.wing.aspect_ratio,
+                range: (0.5, 400.0),
+                speed: 0.05,
+                suffix: "",
+            },
+            Field { label: "Periods", value: |c| &mut c.time.periods, range: (0.25, 100.0), speed: 0.05, suffix: "" },
+        ];
+        let counts: [Field<usize>; 3] = [
+            Field {
+                label: "Chordwise panels",
+                value: |c| &mut c.mesh.chordwise,
+                range: (2.0, 40.0),
+                speed: 1.0,
+                suffix: "",
+            },
+            Field {
+                label: "Spanwise panels (half)",
+                value: |c| &mut c.mesh.spanwise,
+                range: (1.0, 80.0),
+                speed: 1.0,
+                suffix: "",
+            },
+            Field {
+                label: "Steps per period",
+                value: |c| &mut c.time.steps_per_period,
+                range: (4.0, 1000.0),
+                speed: 1.0,
+                suffix: "",
+            },
+        ];
+        let [k, amp, pitch, ar, periods] = &floats;
+        for f in [k, amp, pitch, ar] {
+            commit |= row(ui, st, f);
+        }
+        for f in &counts {
+            commit |= row(ui, st, f);
+        }
+        commit |= row(ui, st, periods);
         let c = &mut st.case;
-        let mut row = |ui: &mut egui::Ui, label: &str, w: egui::DragValue<'_>| {
-            let l = ui.label(label);
-            // A loaded value outside the widget's range stays as it is until edited.
-            commit |= ended(&ui.add(w.clamp_existing_to_range(false)).labelled_by(l.id));
-            ui.end_row();
-        };
-        row(
-            ui,
-            "Reduced frequency k",
-            egui::DragValue::new(&mut c.flight.reduced_frequency).range(0.01..=5.0).speed(0.01),
-        );
-        row(
-            ui,
-            "Flapping amplitude",
-            egui::DragValue::new(&mut c.flapping.amplitude_deg).range(0.0..=80.0).suffix("°"),
-        );
-        row(
-            ui,
-            "Root pitch",
-            egui::DragValue::new(&mut c.flight.root_pitch_deg).range(-30.0..=30.0).speed(0.2).suffix("°"),
-        );
-        row(ui, "Aspect ratio", egui::DragValue::new(&mut c.wing.aspect_ratio).range(0.5..=400.0).speed(0.05));
-        row(ui, "Chordwise panels", egui::DragValue::new(&mut c.mesh.chordwise).range(2..=40));
-        row(ui, "Spanwise panels (half)", egui::DragValue::new(&mut c.mesh.spanwise).range(1..=80));
-        row(ui, "Steps per period", egui::DragValue::new(&mut c.time.steps_per_period).range(4..=1000));
-        row(ui, "Periods", egui::DragValue::new(&mut c.time.periods).range(0.25..=100.0).speed(0.05));
         ui.label("Free wake");
         commit |= ui.checkbox(&mut c.wake.free, "roll up").changed();
         ui.end_row();
+        // How the wake is drawn changes no result: the design last sent takes it too,
+        // so the run goes on (and a save writes it).
+        let l = ui.label("Wake drawn as");
+        let before = c.view.wake;
+        egui::ComboBox::from_id_salt("wake display")
+            .selected_text(c.view.wake.name())
+            .show_ui(ui, |ui| {
+                for mode in crate::case::WakeDisplay::ALL {
+                    ui.selectable_value(&mut c.view.wake, mode, mode.name());
+                }
+            })
+            .response
+            .labelled_by(l.id);
+        if c.view.wake != before {
+            st.committed.view.wake = c.view.wake;
+        }
+        ui.end_row();
     });
+    for (label, why) in &st.invalid {
+        ui.colored_label(ERROR_RED, format!("{label}: {why}; not sent"));
+    }
     if commit { st.commit().into_iter().collect() } else { Vec::new() }
+}
+
+/// One labelled number field; whether an accepted edit ended (the design is to be
+/// committed).
+fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T>) -> bool {
+    let (lo, hi) = f.range;
+    let l = ui.label(f.label);
+    // What the user typed, as the field's parser saw it (egui clamps a typed value to
+    // the range and ignores what does not parse; both are caught here).
+    let typed: RefCell<Option<Result<f64, String>>> = RefCell::new(None);
+    let parser = |s: &str| {
+        let v = s.trim().trim_end_matches(f.suffix).trim().parse::<f64>().ok().filter(|v| v.is_finite());
+        *typed.borrow_mut() = Some(v.ok_or_else(|| s.trim().to_string()));
+        v
+    };
+    let value = (f.value)(&mut st.case);
+    let drag = egui::DragValue::new(value)
+        .range(lo..=hi)
+        .speed(f.speed)
+        .suffix(f.suffix)
+        // A loaded value outside the range stays as it is until edited.
+        .clamp_existing_to_range(false)
+        // The typed text is judged when the edit ends, not at every keystroke.
+        .update_while_editing(false)
+        .custom_parser(parser);
+    let mut r = ui.add(drag).labelled_by(l.id);
+    r = r.on_hover_text(format!("{} to {}{}", number(lo), number(hi), f.suffix));
+    // egui parses while the text is typed; the last parse counts when the edit ends.
+    if let Some(t) = typed.into_inner() {
+        st.typed = Some((f.label, t));
+    }
+    let invalid = st.invalid.contains_key(f.label);
+    if invalid {
+        ui.painter().rect_stroke(r.rect.expand(1.0), 2.0, egui::Stroke::new(1.5, ERROR_RED), egui::StrokeKind::Outside);
+    }
+    ui.end_row();
+    if !ended(&r) {
+        return false;
+    }
+    let last_typed = st.typed.take_if(|(label, _)| *label == f.label).map(|(_, t)| t);
+    let refused = match &last_typed {
+        Some(Err(text)) => {
+            Some(format!("\u{201c}{text}\u{201d} is not a number (accepted: {} to {})", number(lo), number(hi)))
+        }
+        Some(Ok(v)) if !(lo..=hi).contains(v) => {
+            Some(format!("{} is outside the accepted {} to {}", number(*v), number(lo), number(hi)))
+        }
+        _ => None,
+    };
+    match refused {
+        Some(why) => {
+            // Back to the value of the design that runs.
+            let running = *(f.value)(&mut st.committed);
+            *(f.value)(&mut st.case) = running;
+            st.invalid.insert(f.label, why);
+            false
+        }
+        // An edit's end is reported again the next frame: nothing was typed or
+        // dragged then, and the field's reason stays.
+        None if last_typed.is_none() && *(f.value)(&mut st.case) == *(f.value)(&mut st.committed) => false,
+        None => {
+            st.invalid.remove(f.label);
+            true
+        }
+    }
+}
+
+/// A number as short as it reads (no trailing zeros).
+fn number(v: f64) -> String {
+    if v != 0.0 && (v.abs() >= 1e6 || v.abs() < 1e-3) { format!("{v:e}") } else { format!("{v}") }
 }

@@ -60,6 +60,11 @@ fn the_window_runs_the_case_and_shows_the_means() {
     assert_eq!(snap.designs_received, 1, "opening the window sends no design of its own");
     let img = h.render().expect("render");
     assert_eq!(img.dimensions(), (1280, 800));
+    // Loading a case (as Load does) drops a large design still waiting for "Run it":
+    // it belonged to the design replaced.
+    h.state_mut().ui_state_mut().large = Some((coarse(), "about 52 s".into()));
+    h.state_mut().set_case(coarse());
+    assert!(h.state().ui_state().large.is_none());
 }
 
 #[test]

@@ -314,3 +314,49 @@ fn frame_legend_bars_are_smooth_without_gaps() {
         }
     }
 }
+
+/// `render --inset`: each frame carries the loads card in its bottom left (the three
+/// load curves in their colours, the frame's instant marked); the rest of the frame
+/// is the frame without it, pixel for pixel.
+#[test]
+fn render_inset_draws_the_loads_card_and_leaves_the_rest() {
+    if !common::has_adapter("render_inset_draws_the_loads_card_and_leaves_the_rest") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let case = dir.path().join("coarse.toml");
+    std::fs::write(&case, coarse().to_toml_string()).expect("write case");
+    let frames = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["render", case.to_str().expect("utf8"), "--out", out.to_str().expect("utf8")];
+        args.extend(["--size", "640x360", "--every", "10"]);
+        args.extend(extra);
+        let o = flapwing(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        image::open(out.join("frame_00001.png")).expect("png").to_rgba8()
+    };
+    let (plain, inset) = (frames("plain", &[]), frames("inset", &["--inset"]));
+    // The card: 34 % x 30 % of the frame, 10 pixels from the bottom-left corner.
+    let (x1, y0) = ((640.0 * 0.34) as u32 + 10, 360 - (360.0 * 0.3) as u32 - 10);
+    let on_card = |x: u32, y: u32| x >= 10 && x < x1 && y >= y0 && y < 350;
+    let mut outside_differs = 0;
+    let mut card_differs = 0;
+    for (x, y, p) in inset.enumerate_pixels() {
+        let same = p == plain.get_pixel(x, y);
+        if on_card(x, y) {
+            card_differs += usize::from(!same);
+        } else {
+            outside_differs += usize::from(!same);
+        }
+    }
+    assert_eq!(outside_differs, 0, "the inset changed the frame outside its card");
+    assert!(card_differs > 2000, "no card drawn ({card_differs} pixels differ)");
+    // The plot's line colours (the C_L, C_T, C_P curves) are on the card.
+    for c in [[214, 39, 40], [44, 160, 44], [148, 103, 189]] {
+        let n = (10..x1)
+            .flat_map(|x| (y0..350).map(move |y| (x, y)))
+            .filter(|&(x, y)| (0..3).all(|k| (inset.get_pixel(x, y).0[k] as i32 - c[k]).abs() < 30))
+            .count();
+        assert!(n > 20, "colour {c:?}: {n} pixels");
+    }
+}

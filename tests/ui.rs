@@ -265,7 +265,9 @@ fn an_out_of_range_or_unreadable_edit_is_red_with_its_reason_and_not_sent() {
     assert_eq!(h.state().ui.case.flight.reduced_frequency, 0.75);
     let why = h.state().ui.invalid.get(k).cloned().unwrap_or_default();
     assert!(why.contains("1e9 is outside the accepted 0.01 to 5"), "{why}");
-    h.get_by_label_contains("not sent");
+    // The reason goes to the status bar (where every message is).
+    let error = h.state().ui.error.clone().unwrap_or_default();
+    assert_eq!(error, "Reduced frequency k: 1e9 is outside the accepted 0.01 to 5; not sent");
     if drawn {
         let img = h.render().expect("render");
         let field = h.get_by_role_and_label(egui::accesskit::Role::SpinButton, k).rect();
@@ -276,11 +278,17 @@ fn an_out_of_range_or_unreadable_edit_is_red_with_its_reason_and_not_sent() {
     // Text that is not a number: refused the same way, with its own reason.
     type_into(&mut h, 8, "abc");
     let why = h.state().ui.invalid.get("Periods").cloned().unwrap_or_default();
-    assert!(why.contains("\u{201c}abc\u{201d} is not a number (accepted: 0.25 to 100)"), "{why}");
+    assert!(why.contains("\u{201c}abc\u{201d} is not a finite number (accepted: 0.25 to 100)"), "{why}");
     assert!(set_cases(&h.state().actions).is_empty());
-    // A good value clears the field's reason and is sent once.
+    // A count takes whole numbers only: 2.5 chordwise panels is refused, not cut to 2.
+    type_into(&mut h, 5, "2.5");
+    let why = h.state().ui.invalid.get("Chordwise panels").cloned().unwrap_or_default();
+    assert!(why.contains("2.5 is not a whole number (accepted: 2 to 40)"), "{why}");
+    assert_eq!(h.state().ui.case.mesh.chordwise, 6);
+    assert!(set_cases(&h.state().actions).is_empty());
+    // A good value is sent once, and the refusals (of the design replaced) go.
     type_into(&mut h, 1, "0.5");
-    assert!(!h.state().ui.invalid.contains_key(k));
+    assert!(h.state().ui.invalid.is_empty(), "{:?}", h.state().ui.invalid);
     let sent = set_cases(&h.state().actions);
     assert_eq!(sent.len(), 1);
     assert_eq!(sent[0].flight.reduced_frequency, 0.5);
@@ -289,7 +297,7 @@ fn an_out_of_range_or_unreadable_edit_is_red_with_its_reason_and_not_sent() {
 fn status_harness(st: UiState) -> Harness<'static, State> {
     Harness::builder().with_size(egui::Vec2::new(900.0, 30.0)).build_ui_state(
         |ui, s: &mut State| {
-            let a = ui::status_bar(ui, &mut s.ui);
+            let a = ui::status_bar(ui, &mut s.ui, None);
             s.actions.extend(a);
         },
         State { ui: st, actions: Vec::new() },

@@ -66,6 +66,10 @@ pub struct RenderArgs {
     /// How to draw the wake (default: the case's `view.wake`, "sheet").
     #[arg(long, value_enum, value_name = "MODE")]
     wake: Option<flapwing::case::WakeDisplay>,
+    /// Draw an inset in each frame: C_L, C_T, C_P against t/T with the frame's instant
+    /// marked, and the cycle means.
+    #[arg(long)]
+    inset: bool,
 }
 
 #[cfg(feature = "gui")]
@@ -143,6 +147,7 @@ mod with_gui {
                 camera: None,
                 gif: false,
                 wake: None,
+                inset: false,
             };
             return render(args);
         }
@@ -162,8 +167,15 @@ mod with_gui {
         super::super::within_budget(path, &case.resolve()?, 0, args.budget)?;
         let run = RunDir::new(args.out.as_deref(), path, "-render", args.force)?;
         let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-        let opts =
-            headless::RenderOptions { size, every: args.every, camera, progress, gif: args.gif, wake: args.wake };
+        let opts = headless::RenderOptions {
+            size,
+            every: args.every,
+            camera,
+            progress,
+            gif: args.gif,
+            wake: args.wake,
+            inset: args.inset,
+        };
         let m = headless::render(path, &case, run.path(), &opts)?;
         let dir = run.commit()?;
         say!(

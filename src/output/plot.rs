@@ -206,3 +206,103 @@ pub fn frame_legend(img: &mut image::RgbaImage, bars: &[crate::view::scene::Lege
     }
     Ok(())
 }
+
+/// What a frame's inset shows ([`frame_inset`]): the loads of every computed step,
+/// the averaging window and the means.
+#[cfg(feature = "gui")]
+#[derive(Clone, Debug, Default)]
+pub struct Inset {
+    /// (t/T, C_L, C_T, C_P) of each step from step 1.
+    pub loads: Vec<[f64; 4]>,
+    /// t/T where the averaging window starts.
+    pub average_from: f64,
+    /// The means in words ("means CL 1.405  CT 1.756  CP 6.608  η 0.266").
+    pub means: String,
+}
+
+/// Draw `inset` in the bottom left of a 3D frame: C_L, C_T and C_P against t/T on a
+/// white card, the y range the averaging window's (the impulsive start clipped, as in
+/// the window's plot), `t_now` marked, the means written above it. An image too
+/// small for it is left as it is.
+#[cfg(feature = "gui")]
+pub fn frame_inset(img: &mut image::RgbaImage, inset: &Inset, t_now: f64) -> Result<()> {
+    let (w, h) = img.dimensions();
+    let (iw, ih) = ((w as f64 * 0.34) as u32, (h as f64 * 0.3) as u32);
+    if iw < 200 || ih < 100 || inset.loads.len() < 2 {
+        return Ok(());
+    }
+    font()?;
+    let (x0, y0) = (10u32, h - ih - 10);
+    // The card: the frame's pixels under it lightened, so the scene still shows.
+    let mut buf: Vec<u8> = Vec::with_capacity((iw * ih * 3) as usize);
+    for y in y0..y0 + ih {
+        for x in x0..x0 + iw {
+            let p = img.get_pixel(x, y).0;
+            buf.extend(p[..3].iter().map(|&c| (255.0 - 0.12 * (255.0 - c as f64)) as u8));
+        }
+    }
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (iw, ih)).into_drawing_area();
+        let err = |e: DrawingAreaErrorKind<_>| anyhow!("frame inset: {e}");
+        let t_end = inset.loads.last().map_or(1.0, |r| r[0]);
+        let window: Vec<&[f64; 4]> = inset.loads.iter().filter(|r| r[0] >= inset.average_from - 1e-9).collect();
+        let rows: Vec<&[f64; 4]> = if window.len() >= 2 { window } else { inset.loads.iter().collect() };
+        let (lo, hi) = rows
+            .iter()
+            .flat_map(|r| r[1..].iter().copied())
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let (lo, hi) = if lo < hi { (lo, hi) } else { (-1.0, 1.0) };
+        let pad = 0.1 * (hi - lo);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&inset.means, ("sans-serif", 13))
+            .margin(6)
+            .x_label_area_size(22)
+            .y_label_area_size(36)
+            .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t/T")
+            .label_style(("sans-serif", 11))
+            .light_line_style(TRANSPARENT)
+            .x_labels(6)
+            .y_labels(4)
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(inset.average_from, lo - pad), (t_end, hi + pad)],
+                RGBColor(120, 160, 255).mix(0.15).filled(),
+            )))
+            .map_err(err)?;
+        for (k, name) in ["CL", "CT", "CP"].into_iter().enumerate() {
+            let c = COLOURS[(k + 1) % COLOURS.len()];
+            let pts = inset.loads.iter().map(|r| (r[0], r[k + 1])).filter(|(_, y)| y.is_finite());
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], c.stroke_width(2)));
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(t_now, lo - pad), (t_now, hi + pad)],
+                BLACK.stroke_width(1),
+            )))
+            .map_err(err)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .label_font(("sans-serif", 11))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(|e| anyhow!("frame inset: {e}"))?;
+    }
+    for (k, rgb) in buf.chunks_exact(3).enumerate() {
+        let (x, y) = (x0 + k as u32 % iw, y0 + k as u32 / iw);
+        img.put_pixel(x, y, image::Rgba([rgb[0], rgb[1], rgb[2], 255]));
+    }
+    Ok(())
+}

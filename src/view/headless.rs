@@ -9,6 +9,7 @@ use crate::case::Case;
 use crate::case::WakeDisplay;
 use crate::core::solver::Simulation;
 use crate::output;
+use crate::output::plot::Inset;
 use crate::view::render::{Camera, Renderer, Target, headless_device};
 use crate::view::scene::{Frame, Mesh, Scales, legend_bars};
 use anyhow::{Context, Result, bail};
@@ -32,6 +33,8 @@ pub struct RenderOptions {
     pub gif: bool,
     /// How the wake is drawn (`None`: as the case's `view.wake` says).
     pub wake: Option<WakeDisplay>,
+    /// Draw the loads and means inset in each frame ([`plot::frame_inset`](crate::output::plot::frame_inset)).
+    pub inset: bool,
 }
 
 /// One written frame.
@@ -167,6 +170,13 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     let delay_ms = frame_delay_ms(sim.params().dt_s(), every);
     let mut gif = if opts.gif { Some(Animation::create(&out.join(ANIMATION), delay_ms)?) } else { None };
+    let inset = opts.inset.then(|| {
+        let period = sim.params().period_s();
+        let loads = sim.history().iter().skip(1).map(|l| [l.t_s / period, l.cl, l.ct, l.cp]).collect();
+        let t = &sim.params().time;
+        let average_from = t.average_from as f64 / t.steps_per_period.max(1) as f64;
+        Inset { loads, average_from, means: means_text(&sim.means()) }
+    });
     let mut renderer = Renderer::new(&device);
     let target = Target::new(&device, opts.size);
     let bar = progress(opts.progress, frames.len() as u64, "render");
@@ -177,7 +187,10 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
         let mut enc = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") });
         renderer.render(&queue, &mut enc, &target, &camera);
         queue.submit([enc.finish()]);
-        let img = frame_image(target.read_rgba(&device, &queue)?, frame, scales, wake)?;
+        let mut img = frame_image(target.read_rgba(&device, &queue)?, frame, scales, wake)?;
+        if let Some(inset) = &inset {
+            crate::output::plot::frame_inset(&mut img, inset, f64::from(frame.t_over_t))?;
+        }
         if let Some(g) = gif.as_mut() {
             g.push(&img)?;
         }
@@ -237,6 +250,17 @@ pub fn frame_image(
     let legend = legend_bars(scales, wake);
     crate::output::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
     Ok(img)
+}
+
+/// The means as a frame's inset writes them.
+pub fn means_text(m: &crate::core::loads::Means<f64>) -> String {
+    format!(
+        "cycle means  CL {:.3}  CT {:.3}  CP {:.3}  \u{3b7} {}",
+        m.cl,
+        m.ct,
+        m.cp,
+        crate::gui::ui::efficiency_text(m.ct, m.cp, m.efficiency)
+    )
 }
 
 /// The animation's file name in a frames folder.

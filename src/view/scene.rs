@@ -212,6 +212,12 @@ pub fn sheet_alpha(t: f32) -> f32 {
     0.06 + 0.5 * t
 }
 
+/// Opacity of a filament of strength `t` (0–1 of the scale).
+pub fn filament_alpha(t: f32) -> f32 {
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    0.1 + 0.9 * t
+}
+
 /// The diverging colour map (Moreland's cool-warm): −1 blue, 0 light grey, +1 red.
 pub fn diverging(v: f32) -> [f32; 3] {
     const BLUE: [f32; 3] = [0.230, 0.299, 0.754];
@@ -231,6 +237,8 @@ pub enum BarKind {
     Cores,
     /// [`sequential`] at the sheet's opacity over the background, 0 to scale.
     Sheet,
+    /// [`sequential`] at the filaments' opacity over the background, 0 to scale.
+    Filaments,
 }
 
 /// One colour legend bar.
@@ -250,9 +258,10 @@ impl LegendBar {
         match self.kind {
             BarKind::Diverging => diverging(1.0 - 2.0 * f),
             BarKind::Cores => diverging(1.0 - 2.0 * f).map(|x| 0.8 * x),
-            BarKind::Sheet => {
+            BarKind::Sheet | BarKind::Filaments => {
                 let t = 1.0 - f;
-                let (c, a) = (sequential(t), sheet_alpha(t));
+                let a = if self.kind == BarKind::Sheet { sheet_alpha(t) } else { filament_alpha(t) };
+                let c = sequential(t);
                 let bg = crate::view::render::BACKGROUND;
                 [0, 1, 2].map(|k| a * c[k] + (1.0 - a) * bg[k] as f32)
             }
@@ -263,7 +272,7 @@ impl LegendBar {
     pub fn labels(&self) -> [String; 3] {
         let m = scale_label(self.scale);
         match self.kind {
-            BarKind::Sheet => [m, scale_label(0.5 * self.scale), "0".into()],
+            BarKind::Sheet | BarKind::Filaments => [m, scale_label(0.5 * self.scale), "0".into()],
             _ => [format!("+{m}"), "0".into(), format!("-{m}")],
         }
     }
@@ -277,12 +286,14 @@ pub const LEGEND_STEP: f32 = 74.0;
 pub fn legend_bars(scales: Scales, wake: WakeDisplay) -> Vec<LegendBar> {
     let wing = LegendBar { name: "wing \u{394}Cp", scale: scales.dcp, kind: BarKind::Diverging };
     let sheet = LegendBar { name: "sheet |\u{394}\u{393}|/Uc", scale: scales.sheet, kind: BarKind::Sheet };
+    let edges = LegendBar { name: "edges |\u{394}\u{393}|/Uc", scale: scales.sheet, kind: BarKind::Filaments };
     let cores = LegendBar { name: "cores \u{393}/Uc", scale: scales.gamma, kind: BarKind::Cores };
     match wake {
         WakeDisplay::Panels => {
-            vec![wing, LegendBar { name: "wake \u{393}/(U c)", scale: scales.gamma, kind: BarKind::Diverging }]
+            vec![wing, LegendBar { name: "rings \u{393}/Uc", scale: scales.gamma, kind: BarKind::Diverging }]
         }
-        WakeDisplay::Sheet | WakeDisplay::Filaments => vec![wing, sheet, cores],
+        WakeDisplay::Sheet => vec![wing, sheet, cores],
+        WakeDisplay::Filaments => vec![wing, edges, cores],
         WakeDisplay::Cores => vec![wing, cores],
     }
 }
@@ -483,7 +494,7 @@ fn filaments(out: &mut Vec<Vertex>, frame: &Frame, jumps: &Jumps, scale: f32) {
             return;
         }
         let t = (jump.abs() / scale).min(1.0);
-        let alpha = (0.1 + 0.9 * t) * fade(dist(a, b), c);
+        let alpha = filament_alpha(t) * fade(dist(a, b), c);
         if alpha >= 0.01 {
             let col = sequential(t);
             out.push(vertex_a(a, z, col, alpha));

@@ -2,8 +2,9 @@
 //! drawn and written per UI frame, so the window stays responsive.
 
 use super::App;
+use crate::output::plot::{Inset, frame_inset};
 use crate::output::run_dir::{RunDir, RunDirError};
-use crate::view::headless::{ANIMATION, Animation, encode_png, frame_delay_ms, frame_image};
+use crate::view::headless::{ANIMATION, Animation, encode_png, frame_delay_ms, frame_image, means_text};
 use crate::view::render::Target;
 use crate::view::scene::{Frame, Mesh};
 use anyhow::Context;
@@ -20,6 +21,8 @@ pub(super) struct Export {
     /// The animation, each frame shown one time step of the case.
     pub(super) gif: Option<Animation>,
     pub(super) delay_ms: u32,
+    /// The loads and means inset, if asked for.
+    pub(super) inset: Option<Inset>,
 }
 
 impl App {
@@ -56,7 +59,12 @@ impl App {
         };
         self.st.status = format!("exporting {} frames to {}", frames.len(), run.target().display());
         let delay_ms = frame_delay_ms(s.dt_s, 1);
-        self.export = Some(Export { run: Some(run), frames, next: 0, target: None, gif: None, delay_ms });
+        let inset = self.st.export_inset.then(|| Inset {
+            loads: s.history.iter().skip(1).map(|r| [r.t_over_t, r.cl, r.ct, r.cp]).collect(),
+            average_from: s.average_from as f64 / spp as f64,
+            means: s.means.as_ref().map_or_else(|| "the run is not done: no means yet".into(), means_text),
+        });
+        self.export = Some(Export { run: Some(run), frames, next: 0, target: None, gif: None, delay_ms, inset });
     }
 
     pub(super) fn export_one(&mut self) {
@@ -104,6 +112,12 @@ impl App {
         let written = target
             .read_rgba(&gpu.device, &gpu.queue)
             .and_then(|img| frame_image(img, frame, self.scales, wake))
+            .and_then(|mut img| {
+                if let Some(inset) = &ex.inset {
+                    frame_inset(&mut img, inset, f64::from(frame.t_over_t))?;
+                }
+                Ok(img)
+            })
             .and_then(|img| {
                 if let Some(g) = gif {
                     g.push(&img)?;

@@ -149,6 +149,11 @@ impl App {
         self.st.view = None;
         self.st.error = None;
         self.st.gradient = None;
+        // What was waiting or refused belonged to the design replaced.
+        self.st.large = None;
+        self.st.invalid.clear();
+        self.st.typed = None;
+        self.st.optimized = None;
         self.camera = None;
         self.user_moved = false;
         if let Err(e) = self.worker.send(Command::SetCase(Box::new(case))) {
@@ -219,9 +224,11 @@ impl eframe::App for App {
         // Every message in one place, below everything: nothing above the controls
         // appears or goes, so nothing moves under the pointer.
         egui::Panel::bottom("status").frame(frame).exact_size(26.0).show(ui, |ui| {
-            actions.extend(ui::status_bar(ui, &mut self.st));
+            actions.extend(ui::status_bar(ui, &mut self.st, snap.as_deref()));
         });
-        egui::Panel::left("controls").frame(frame).default_size(330.0).show(ui, |ui| {
+        // A fixed width: a wider line (a long number, a constraint's name) must not
+        // widen the panel and move the 3D view and the plot under the pointer.
+        egui::Panel::left("controls").frame(frame).exact_size(SIDE_PANEL_WIDTH).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("flapwing");
                 ui.separator();
@@ -238,7 +245,6 @@ impl eframe::App for App {
                 egui::CollapsingHeader::new("Files").default_open(true).show(ui, |ui| {
                     actions.extend(ui::files(ui, &mut self.st));
                 });
-                ui.label("drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view");
             });
         });
         egui::Panel::bottom("plots").frame(frame).default_size(220.0).resizable(true).show(ui, |ui| {
@@ -257,6 +263,9 @@ impl eframe::App for App {
         self.measure_tick(ui.ctx(), t0.elapsed().as_secs_f64());
     }
 }
+
+/// The controls' width in points.
+pub const SIDE_PANEL_WIDTH: f32 = 360.0;
 
 /// A side or bottom panel's frame without its fill: the window is cleared to the
 /// panel colour instead ([`App::clear_color`]), so a software rasterizer does not

@@ -68,6 +68,13 @@ impl App {
             egui::FontId::proportional(14.0),
             egui::Color32::from_gray(30),
         );
+        ui.painter().text(
+            rect.left_bottom() + egui::vec2(8.0, -6.0),
+            egui::Align2::LEFT_BOTTOM,
+            "drag: orbit · right-drag: pan · wheel: zoom · double-click / C: fit view",
+            egui::FontId::proportional(12.0),
+            egui::Color32::from_gray(90),
+        );
         if let Some(e) = &s.error {
             ui.painter().text(
                 rect.center_top() + egui::vec2(0.0, 30.0),

@@ -29,5 +29,6 @@ pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             out.push(Action::Export(PathBuf::from(&st.export_dir)));
         }
     });
+    ui.checkbox(&mut st.export_inset, "frames with the loads and means inset");
     out
 }

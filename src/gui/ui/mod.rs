@@ -99,6 +99,8 @@ pub struct UiState {
     pub large: Option<(Case, String)>,
     /// The loads plot's y range takes in the start-up transient too.
     pub show_startup: bool,
+    /// Exported frames carry the loads and means inset.
+    pub export_inset: bool,
     /// The best feasible efficiency of the running optimization so far.
     pub best_feasible: Option<f64>,
 }
@@ -125,6 +127,7 @@ impl UiState {
             typed: None,
             large: None,
             show_startup: false,
+            export_inset: false,
             best_feasible: None,
         }
     }
@@ -160,6 +163,8 @@ impl UiState {
     fn send_design(&mut self) -> Action {
         self.error = None;
         self.large = None;
+        // The refused edits were of the design replaced.
+        self.invalid.clear();
         self.status.clear();
         self.optimized = None;
         self.view = None;

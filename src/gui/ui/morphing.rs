@@ -79,7 +79,7 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
                             egui::DragValue::new(a)
                                 .range(-bound..=*bound)
                                 .speed(bound / 200.0)
-                                .suffix(unit)
+                                .suffix(if unit == "deg" { "°".to_string() } else { format!(" {unit}") })
                                 .clamp_existing_to_range(false),
                         );
                         commit |= ended(&r.labelled_by(l.id));
@@ -223,9 +223,10 @@ pub fn spline_editor(
                 .line_segment([Pos2::new(base.x + dx, base.y), tip], Stroke::new(4.0, Color32::from_rgb(240, 160, 40)));
         }
         let text = format!("bars: dη per {unit}, full height {gmax:.2e}");
+        // Top middle: the knots at either end would cover it.
         let at = painter.text(
-            inner.right_top(),
-            egui::Align2::RIGHT_TOP,
+            inner.center_top(),
+            egui::Align2::CENTER_TOP,
             &text,
             egui::FontId::proportional(12.0),
             Color32::from_rgb(240, 160, 40),

@@ -1,9 +1,10 @@
 //! The case's parameters that are not the morphing: flight, flapping, mesh, time.
 //!
 //! Each number field has a range. An edit that ends outside it, or that is not a
-//! number, is not clamped or dropped in silence: the field goes back to the design
-//! that runs, is outlined in red, and the reason with the accepted range is written
-//! under the fields; nothing is sent.
+//! number (or a fraction in a count), is not clamped or dropped in silence: the
+//! field goes back to the design that runs, is outlined in red, and the reason with
+//! the accepted range goes to the status bar and the field's tooltip; nothing is
+//! sent.
 
 use super::{Action, ERROR_RED, UiState, ended};
 use crate::case::Case;
@@ -108,9 +109,6 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         }
         ui.end_row();
     });
-    for (label, why) in &st.invalid {
-        ui.colored_label(ERROR_RED, format!("{label}: {why}; not sent"));
-    }
     if commit { st.commit().into_iter().collect() } else { Vec::new() }
 }
 
@@ -138,7 +136,10 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
         .update_while_editing(false)
         .custom_parser(parser);
     let mut r = ui.add(drag).labelled_by(l.id);
-    r = r.on_hover_text(format!("{} to {}{}", number(lo), number(hi), f.suffix));
+    r = match st.invalid.get(f.label) {
+        Some(why) => r.on_hover_text(format!("{why}; not sent")),
+        None => r.on_hover_text(format!("{} to {}{}", number(lo), number(hi), f.suffix)),
+    };
     // egui parses while the text is typed; the last parse counts when the edit ends.
     if let Some(t) = typed.into_inner() {
         st.typed = Some((f.label, t));
@@ -154,10 +155,13 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
     let last_typed = st.typed.take_if(|(label, _)| *label == f.label).map(|(_, t)| t);
     let refused = match &last_typed {
         Some(Err(text)) => {
-            Some(format!("\u{201c}{text}\u{201d} is not a number (accepted: {} to {})", number(lo), number(hi)))
+            Some(format!("\u{201c}{text}\u{201d} is not a finite number (accepted: {} to {})", number(lo), number(hi)))
         }
         Some(Ok(v)) if !(lo..=hi).contains(v) => {
             Some(format!("{} is outside the accepted {} to {}", number(*v), number(lo), number(hi)))
+        }
+        Some(Ok(v)) if T::INTEGRAL && v.fract() != 0.0 => {
+            Some(format!("{} is not a whole number (accepted: {} to {})", number(*v), number(lo), number(hi)))
         }
         _ => None,
     };
@@ -166,6 +170,8 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
             // Back to the value of the design that runs.
             let running = *(f.value)(&mut st.committed);
             *(f.value)(&mut st.case) = running;
+            // In the status bar, where every message is (nothing here moves).
+            st.error = Some(format!("{}: {why}; not sent", f.label));
             st.invalid.insert(f.label, why);
             false
         }

@@ -2,14 +2,16 @@
 //! progress, optimizer results, errors), and the confirmation a long design waits for.
 
 use super::{Action, UiState};
+use crate::gui::worker::{RunState, Snapshot};
 use eframe::egui;
 
 /// Red, for errors and invalid input.
 pub const ERROR_RED: egui::Color32 = egui::Color32::from_rgb(215, 45, 45);
 
 /// The status bar's line: the error (red, with "dismiss") if there is one, else the
-/// design waiting for a confirmation, else the last message.
-pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
+/// design waiting for a confirmation, else a running optimization's progress, else
+/// the run's progress while it computes, else the last message.
+pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) -> Vec<Action> {
     let mut out = Vec::new();
     ui.horizontal_centered(|ui| {
         if let Some(e) = st.error.clone() {
@@ -26,8 +28,20 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
                 st.cancel_large();
             }
             ui.label(format!("This design is large: {summary}."));
+        } else if let Some(p) = &st.optimizing {
+            let what = if p.one_step { "one step" } else { "optimizing" };
+            ui.label(match p.evaluation {
+                0 => format!("{what}: evaluating the start..."),
+                n => format!("{what}: evaluation {n} of at most {}, efficiency {:.4}", p.of, p.efficiency),
+            });
+        } else if let Some(s) = snap.filter(|s| s.state == RunState::Running) {
+            ui.label(format!("computing: step {} of {}", s.step(), s.total_steps));
         } else if st.status.is_empty() {
-            ui.weak("ready");
+            ui.weak(match snap.map(|s| s.state) {
+                None => "starting...",
+                Some(RunState::Paused) => "paused",
+                _ => "ready",
+            });
         } else {
             ui.label(&st.status).on_hover_text(&st.status);
         }

@@ -163,15 +163,19 @@ fn play_pause_and_step_buttons_send_their_commands() {
     assert_eq!(cmds, [&Command::Run, &Command::Step, &Command::Reset]);
 }
 
-#[test]
-fn gradient_and_optimize_buttons_send_their_commands_once() {
-    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
+fn optimization_harness() -> Harness<'static, State> {
+    Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
         |ui, s: &mut State| {
             let a = ui::optimization(ui, &mut s.ui);
             s.actions.extend(a);
         },
         State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
-    );
+    )
+}
+
+#[test]
+fn gradient_and_optimize_buttons_send_their_commands_once() {
+    let mut h = optimization_harness();
     h.run();
     h.get_by_label("Gradient").click();
     h.run();
@@ -346,13 +350,7 @@ fn a_design_change_clears_the_stale_messages() {
 
 #[test]
 fn one_step_asks_for_one_accepted_iteration() {
-    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
-        |ui, s: &mut State| {
-            let a = ui::optimization(ui, &mut s.ui);
-            s.actions.extend(a);
-        },
-        State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
-    );
+    let mut h = optimization_harness();
     h.run();
     h.get_by_label("One step").click();
     h.run();

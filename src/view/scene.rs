@@ -344,16 +344,15 @@ impl Mesh {
         let mut m = Self::default();
         let c = frame.chord_m.max(1e-6);
         grid_and_axes(&mut m, frame, c);
-        let jumps = Jumps::of(frame);
-        match wake {
-            WakeDisplay::Panels => {
-                quads(&mut m.triangles, &frame.wake_nodes, frame.wake_cols, &frame.wake_gamma, scales.gamma)
+        if wake == WakeDisplay::Panels {
+            quads(&mut m.triangles, &frame.wake_nodes, frame.wake_cols, &frame.wake_gamma, scales.gamma);
+        } else {
+            let jumps = Jumps::of(frame);
+            match wake {
+                WakeDisplay::Sheet => sheet(&mut m.sheet, frame, &jumps, scales.sheet, eye),
+                WakeDisplay::Filaments => filaments(&mut m.filaments, frame, &jumps, scales.sheet),
+                WakeDisplay::Cores | WakeDisplay::Panels => {}
             }
-            WakeDisplay::Sheet => sheet(&mut m.sheet, frame, &jumps, scales.sheet, eye),
-            WakeDisplay::Filaments => filaments(&mut m.filaments, frame, &jumps, scales.sheet),
-            WakeDisplay::Cores => {}
-        }
-        if wake != WakeDisplay::Panels {
             for core in cores(frame, &jumps) {
                 tube(&mut m.triangles, &core, 0.04 * c, scales.gamma);
             }

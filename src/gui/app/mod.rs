@@ -152,7 +152,6 @@ impl App {
         // What was waiting or refused belonged to the design replaced.
         self.st.large = None;
         self.st.invalid.clear();
-        self.st.typed = None;
         self.st.optimized = None;
         self.camera = None;
         self.user_moved = false;

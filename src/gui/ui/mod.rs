@@ -91,9 +91,6 @@ pub struct UiState {
     /// Fields whose last edit was refused (outside the field's range, or not a
     /// number), by label, with the reason: drawn in red, not sent.
     pub invalid: std::collections::BTreeMap<&'static str, String>,
-    /// The text last typed into a number field, by label, as parsed (or the text,
-    /// when it is not a number); judged when the edit ends.
-    pub typed: Option<(&'static str, Result<f64, String>)>,
     /// A design whose run would take long, waiting for "Run it" in the status bar:
     /// the design and its estimate in words.
     pub large: Option<(Case, String)>,
@@ -124,7 +121,6 @@ impl UiState {
             optimized: None,
             gradient_pending: false,
             invalid: Default::default(),
-            typed: None,
             large: None,
             show_startup: false,
             export_inset: false,
@@ -211,6 +207,15 @@ impl Progress {
     /// An optimization asked for and not yet reported on.
     pub fn starting(of: u32, one_step: bool) -> Self {
         Self { of, one_step, efficiency: f64::NAN, violation: f64::NAN, ..Self::default() }
+    }
+
+    /// Where it is, in one line (the panel's first line and the status bar's).
+    pub fn line(&self) -> String {
+        let what = if self.one_step { "one step" } else { "optimizing" };
+        match self.evaluation {
+            0 => format!("{what}: evaluating the start..."),
+            n => format!("{what}: evaluation {n} of at most {}, efficiency {:.4}", self.of, self.efficiency),
+        }
     }
 }
 

@@ -85,12 +85,10 @@ fn results(ui: &mut egui::Ui, st: &UiState) {
 /// A running optimization: evaluation, efficiency, best feasible efficiency, and
 /// each constraint's margin (red where violated, marked where active).
 fn progress(ui: &mut egui::Ui, p: &Progress) {
-    let what = if p.one_step { "one step" } else { "optimizing" };
+    ui.label(p.line());
     if p.evaluation == 0 {
-        ui.label(format!("{what}: evaluating the start..."));
         return;
     }
-    ui.label(format!("{what}: evaluation {} of at most {}, efficiency {:.4}", p.evaluation, p.of, p.efficiency));
     ui.label(match p.best_feasible {
         Some(b) => format!("best feasible efficiency so far {b:.4}"),
         None => "no feasible point yet".to_string(),

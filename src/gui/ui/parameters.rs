@@ -140,10 +140,6 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
         Some(why) => r.on_hover_text(format!("{why}; not sent")),
         None => r.on_hover_text(format!("{} to {}{}", number(lo), number(hi), f.suffix)),
     };
-    // egui parses while the text is typed; the last parse counts when the edit ends.
-    if let Some(t) = typed.into_inner() {
-        st.typed = Some((f.label, t));
-    }
     let invalid = st.invalid.contains_key(f.label);
     if invalid {
         ui.painter().rect_stroke(r.rect.expand(1.0), 2.0, egui::Stroke::new(1.5, ERROR_RED), egui::StrokeKind::Outside);
@@ -152,7 +148,8 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
     if !ended(&r) {
         return false;
     }
-    let last_typed = st.typed.take_if(|(label, _)| *label == f.label).map(|(_, t)| t);
+    // With `update_while_editing(false)` egui parses in the frame the edit ends.
+    let last_typed = typed.into_inner();
     let refused = match &last_typed {
         Some(Err(text)) => {
             Some(format!("\u{201c}{text}\u{201d} is not a finite number (accepted: {} to {})", number(lo), number(hi)))

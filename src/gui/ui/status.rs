@@ -29,11 +29,7 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
             }
             ui.label(format!("This design is large: {summary}."));
         } else if let Some(p) = &st.optimizing {
-            let what = if p.one_step { "one step" } else { "optimizing" };
-            ui.label(match p.evaluation {
-                0 => format!("{what}: evaluating the start..."),
-                n => format!("{what}: evaluation {n} of at most {}, efficiency {:.4}", p.of, p.efficiency),
-            });
+            ui.label(p.line());
         } else if let Some(s) = snap.filter(|s| s.state == RunState::Running) {
             ui.label(format!("computing: step {} of {}", s.step(), s.total_steps));
         } else if st.status.is_empty() {

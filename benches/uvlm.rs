@@ -97,3 +97,71 @@ fn fine_12x20_80(b: divan::Bencher, method: &str) {
     let p = Case::from_toml_str(text, "paper-k0.75.toml", &sets).expect("valid").resolve().expect("resolves");
     b.bench_local(|| divan::black_box(Simulation::new(p.clone()).run().expect("runs")));
 }
+
+/// The wing's influence matrix at 12 x 20 panels with images (240 x 240, built every
+/// step): the edge-shared, vectorised production code against its ring-by-ring
+/// definition (the same bits; the code before the edge sharing).
+#[divan::bench(args = ["edges", "rings"])]
+fn influence_matrix_12x20(b: divan::Bencher, how: &str) {
+    use flapwing::core::biot_savart::{influence_matrix, influence_matrix_by_rings};
+    use flapwing::core::lattice::Lattice;
+    let (rows, cols) = (101, 21);
+    let mut nodes = Vec::new();
+    for i in 0..rows {
+        for j in 0..cols {
+            let (x, y) = (0.1 * i as f64 / 12.0, 0.5 * j as f64 / 20.0);
+            nodes.push(Vec3::new(x, y, 0.02 * (30.0 * x).sin() + 0.05 * x * y));
+        }
+    }
+    let mut lat = Lattice::default();
+    lat.build(&nodes, rows, cols, flapwing::core::params::LastRing::KatzPlotkin);
+    let mut matrix = Vec::new();
+    b.bench_local(|| {
+        if how == "rings" {
+            influence_matrix_by_rings(&lat, true, 1e-8, &mut matrix);
+        } else {
+            influence_matrix(&lat, true, 1e-8, &mut matrix);
+        }
+        divan::black_box(matrix[0])
+    });
+}
+
+/// A rolled-up wake's roll-up sum in miniature: a 100 x 20 ring lattice and its
+/// mirror image (8,240 segments) at its own 2,121 corners, 1.7e7 pairs, by the `f64`
+/// production kernel (each point's distance to each segment end once) against the
+/// per-segment kernel of the dual numbers (two distances a segment): the same bits.
+#[divan::bench(args = ["production", "per_segment"], sample_count = 10)]
+fn lattice_roll_up_sum(b: divan::Bencher, kernel: &str) {
+    use flapwing::core::biot_savart::{add_induced_sets, add_induced_sets_generic};
+    let (rows, cols) = (101, 21);
+    let mut corners = Vec::new();
+    for r in 0..rows {
+        for j in 0..cols {
+            let (x, y) = (0.05 * r as f64, 0.04 * j as f64);
+            corners.push(Vec3::new(x, y, 0.1 * (x * 3.0).sin() * (1.0 + y)));
+        }
+    }
+    let gamma: Vec<f64> = (0..(rows - 1) * (cols - 1)).map(|k| (k as f64 * 0.37).sin()).collect();
+    let (mut span, mut chord) = (Segments::new(), Segments::new());
+    flapwing::core::lattice::push_lattice_segments(
+        &corners,
+        &gamma,
+        rows,
+        cols,
+        true,
+        Some(&mut span),
+        Some(&mut chord),
+    );
+    let mut pts = Points::default();
+    pts.assign(&corners);
+    let mut out = Velocities::default();
+    b.bench_local(|| {
+        out.zeroed(pts.len());
+        if kernel == "per_segment" {
+            add_induced_sets_generic(&[&span, &chord], &pts, 1e-6, &mut out);
+        } else {
+            add_induced_sets(&[&span, &chord], &pts, 1e-6, &mut out);
+        }
+        divan::black_box(out.u[0])
+    });
+}

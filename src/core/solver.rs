@@ -18,7 +18,7 @@
 //! readable through the accessors, so a GUI can draw the run while it is computed.
 
 use super::biot_savart::{
-    AutoChoice, Induce, Points, Segments, Velocities, add_induced, add_induced_sets, induce_at, segment_velocity,
+    AutoChoice, Induce, Points, Segments, Velocities, add_induced, add_induced_sets, induce_at, influence_matrix,
 };
 use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
@@ -488,31 +488,6 @@ impl<T: Scalar> Simulation<T> {
         }
         Ok(())
     }
-}
-
-/// `C1` of Eq 4, column-major: entry `(m, p)` is the velocity along normal `m` that
-/// unit ring `p` (and its image) induces at collocation point `m`. Columns are
-/// independent, so they are computed in parallel.
-fn influence_matrix<T: Scalar>(lat: &Lattice<T>, mirror: bool, core2: T, matrix: &mut Vec<T>) {
-    use rayon::prelude::*;
-    let n = lat.panels();
-    matrix.clear();
-    matrix.resize(n * n, T::from_f64(0.0));
-    let one = T::from_f64(1.0);
-    matrix.par_chunks_mut(n).enumerate().for_each(|(p, column)| {
-        let c = lat.ring_corners(p);
-        for m in 0..n {
-            let mut v = Vec3::zero();
-            for k in 0..4 {
-                let (a, b) = (c[k], c[(k + 1) % 4]);
-                v += segment_velocity(lat.colloc[m], a, b, one, core2);
-                if mirror {
-                    v += segment_velocity(lat.colloc[m], b.mirror_y(), a.mirror_y(), one, core2);
-                }
-            }
-            column[m] = v.dot(lat.normal[m]);
-        }
-    });
 }
 
 /// Eq 21 for the direct method's tangents: `C1 Γ = b` in values with faer's LU, then

@@ -20,7 +20,10 @@
 //!
 //! Performance (docs/performance.md): inputs are structure-of-arrays; the inner loop
 //! runs over target points, each owning its accumulators, so it vectorises; rayon
-//! splits the targets into chunks for large problems. The kernels are compiled three
+//! splits the targets into chunks for large problems. For `f64`, sets that share a
+//! lattice's vertices are summed with each point's distance to each segment end
+//! computed once (`kernel_vertices`), the same operations in the same order as the
+//! per-segment `kernel`, so the same bits. The kernels are compiled three
 //! times, for AVX-512 (x86-64-v4), for AVX2 with FMA (v3) and for baseline x86-64, and
 //! `vectorized` picks one at run time (pulp's dispatch): the binary runs on any
 //! x86-64 machine and uses the widest vectors it has. The variants give the same bits:
@@ -329,7 +332,11 @@ pub trait Induce: Real {
     }
 }
 
-impl Induce for f64 {}
+impl Induce for f64 {
+    fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
+        add_induced_sets_vertices(sets, pts, core2, out);
+    }
+}
 
 impl Induce for num_dual::Dual64 {
     const TREE_IN_AUTO: bool = false;
@@ -437,7 +444,245 @@ fn kernel<T: Real>(
     }
 }
 
+/// Points per block of the vertex-form kernel: each block's distances to every end of
+/// a group are computed once and held (one value an end and point, in the core's
+/// cache) while the group's segments run over the block.
+const VERTEX_BLOCK: usize = 32;
+
+/// A run of consecutive lattice sets that share their vertex numbers and positions
+/// (a lattice's spanwise and chordwise sets, the wake's attached row), for
+/// [`kernel_vertices`]: the distinct segment ends (a vertex and its image are two),
+/// and per segment its ends' local indices, `Γ/(4π)` and core term.
+struct VertexGroup<'a, T> {
+    sets: Vec<&'a Segments<T>>,
+    x: Vec<T>,
+    y: Vec<T>,
+    z: Vec<T>,
+    /// Per set, per segment: local ends, `Γ/(4π)`, `δ²|r0|²`.
+    segments: Vec<Vec<([u32; 2], T, T)>>,
+    /// Per set, per run of [`END_RUN`] segments: how many ends (local indices from 0)
+    /// the group's segments up to the run's last one use.
+    known: Vec<Vec<u32>>,
+}
+
+/// Segments per run of [`kernel_vertices`]: before each run the distances to the ends
+/// it is first to use are computed, so they are still in cache when it reads them.
+const END_RUN: usize = 128;
+
+/// How one pass of [`add_induced_sets_generic`] sums: a plain set by [`kernel`], or a
+/// vertex group by [`kernel_vertices`].
+enum Pass<'a, T> {
+    Plain(&'a Segments<T>),
+    Vertices(VertexGroup<'a, T>),
+}
+
+/// Split `sets` into passes, in order: consecutive lattice sets whose shared vertex
+/// numbers carry the same positions bit for bit form one vertex group; a set of
+/// plain segments is a pass of its own.
+fn passes<'a, T: Real>(sets: &[&'a Segments<T>], core2: T) -> Vec<Pass<'a, T>> {
+    let mut out: Vec<Pass<'a, T>> = Vec::new();
+    // Local index of each end key (2 × vertex + image), for the group being built.
+    let mut local: Vec<u32> = Vec::new();
+    let mut open = false;
+    for &segs in sets {
+        if segs.loose || segs.is_empty() {
+            out.push(Pass::Plain(segs));
+            open = false;
+            continue;
+        }
+        let keys = 2 * segs.vertices as usize;
+        let fits = |g: &VertexGroup<'a, T>, local: &[u32]| {
+            (0..segs.len()).all(|s| {
+                let im = usize::from(segs.image[s]);
+                let [ia, ib] = segs.ends[s];
+                [(ia, segs.a(s)), (ib, segs.b(s))].into_iter().all(|(id, p)| {
+                    let l = local.get(2 * id as usize + im).copied().unwrap_or(u32::MAX);
+                    l == u32::MAX || {
+                        let l = l as usize;
+                        same_bits(g.x[l], p.x) && same_bits(g.y[l], p.y) && same_bits(g.z[l], p.z)
+                    }
+                })
+            })
+        };
+        let joins = open && matches!(out.last(), Some(Pass::Vertices(g)) if fits(g, &local));
+        if !joins {
+            local.clear();
+            out.push(Pass::Vertices(VertexGroup {
+                sets: Vec::new(),
+                x: Vec::new(),
+                y: Vec::new(),
+                z: Vec::new(),
+                segments: Vec::new(),
+                known: Vec::new(),
+            }));
+        }
+        let Some(Pass::Vertices(g)) = out.last_mut() else { unreachable!("a vertex group was just pushed") };
+        if local.len() < keys {
+            local.resize(keys, u32::MAX);
+        }
+        let mut ends = Vec::with_capacity(segs.len());
+        for s in 0..segs.len() {
+            let im = usize::from(segs.image[s]);
+            let mut slot = |id: u32, p: Vec3<T>| {
+                let key = 2 * id as usize + im;
+                if local[key] == u32::MAX {
+                    local[key] = g.x.len() as u32;
+                    g.x.push(p.x);
+                    g.y.push(p.y);
+                    g.z.push(p.z);
+                }
+                local[key]
+            };
+            let [ia, ib] = segs.ends[s];
+            let la = slot(ia, segs.a(s));
+            let lb = slot(ib, segs.b(s));
+            let r0 = segs.b(s) - segs.a(s);
+            let core = core2 * (r0.x * r0.x + r0.y * r0.y + r0.z * r0.z);
+            ends.push(([la, lb], segs.gamma[s] * T::from_f64(FOUR_PI_INV), core));
+        }
+        let mut known = g.known.last().and_then(|k| k.last()).copied().unwrap_or(0);
+        g.known.push(
+            ends.chunks(END_RUN)
+                .map(|run| {
+                    known = run.iter().fold(known, |k, &([la, lb], _, _)| k.max(la.max(lb) + 1));
+                    known
+                })
+                .collect(),
+        );
+        g.sets.push(segs);
+        g.segments.push(ends);
+        open = true;
+    }
+    out
+}
+
+/// Equal to the last bit (for `f64`, the only scalar the vertex form serves).
+fn same_bits<T: Real>(a: T, b: T) -> bool {
+    a.value().to_bits() == b.value().to_bits()
+}
+
+/// [`add_induced_sets`] for `f64`: the same sums as [`add_induced_sets_generic`], bit
+/// for bit, with the distance from each point to each segment end of a vertex group
+/// computed once ([`kernel_vertices`]); sets of plain segments by [`kernel`].
+fn add_induced_sets_vertices<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, core2: T, out: &mut Velocities<T>) {
+    let n = pts.len();
+    debug_assert_eq!(out.u.len(), n);
+    let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>();
+    let passes = passes(sets, core2);
+    let run = |r: std::ops::Range<usize>, u: &mut [T], v: &mut [T], w: &mut [T]| {
+        let mut buf = Vec::new();
+        vectorized(
+            #[inline(always)]
+            || {
+                let mut i = r.start;
+                while i < r.end {
+                    let e = (i + VERTEX_BLOCK).min(r.end);
+                    let l = i - r.start..e - r.start;
+                    let p = [&pts.x[i..e], &pts.y[i..e], &pts.z[i..e]];
+                    for pass in &passes {
+                        match pass {
+                            Pass::Plain(segs) => kernel(
+                                segs,
+                                0..segs.len(),
+                                p[0],
+                                p[1],
+                                p[2],
+                                core2,
+                                &mut u[l.clone()],
+                                &mut v[l.clone()],
+                                &mut w[l.clone()],
+                            ),
+                            Pass::Vertices(g) => kernel_vertices(
+                                g,
+                                p,
+                                [&mut u[l.clone()], &mut v[l.clone()], &mut w[l.clone()]],
+                                &mut buf,
+                            ),
+                        }
+                    }
+                    i = e;
+                }
+            },
+        );
+    };
+    if pairs < SERIAL_PAIRS {
+        run(0..n, &mut out.u, &mut out.v, &mut out.w);
+        return;
+    }
+    let tasks = 4 * rayon::current_num_threads();
+    let chunk = (n.div_ceil(tasks).div_ceil(VERTEX_BLOCK) * VERTEX_BLOCK).max(MIN_CHUNK);
+    out.u
+        .par_chunks_mut(chunk)
+        .zip(out.v.par_chunks_mut(chunk))
+        .zip(out.w.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(k, ((u, v), w))| run(k * chunk..(k * chunk + u.len()), u, v, w));
+}
+
+/// [`kernel`] over one vertex group for a block of at most [`VERTEX_BLOCK`] points:
+/// first each point's distance to every end of the group (one square root per end and
+/// point, where the plain kernel takes two per segment and point: about four times
+/// fewer on a lattice with its image), then the segments in order, each reading its
+/// two ends' distances. Every operation is the plain kernel's, in its order, so the
+/// sums are the same to the last bit.
+#[inline(always)]
+fn kernel_vertices<T: Real>(
+    g: &VertexGroup<'_, T>,
+    [px, py, pz]: [&[T]; 3],
+    [u, v, w]: [&mut [T]; 3],
+    buf: &mut Vec<T>,
+) {
+    const B: usize = VERTEX_BLOCK;
+    let n = px.len();
+    debug_assert!(n <= B);
+    let (py, pz) = (&py[..n], &pz[..n]);
+    let (u, v, w) = (&mut u[..n], &mut v[..n], &mut w[..n]);
+    let zero = T::from_f64(0.0);
+    let tiny = T::from_f64(TINY);
+    let need = g.x.len() * B;
+    if buf.len() < need {
+        buf.resize(need, zero);
+    }
+    let mut done = 0;
+    for ((segs, segments), known) in g.sets.iter().zip(&g.segments).zip(&g.known) {
+        for (run, (segments, &known)) in segments.chunks(END_RUN).zip(known).enumerate() {
+            let known = known as usize;
+            if known > done {
+                for (l, norm) in buf[done * B..known * B].chunks_exact_mut(B).enumerate() {
+                    let l = done + l;
+                    let (vx, vy, vz) = (g.x[l], g.y[l], g.z[l]);
+                    let norm = &mut norm[..n];
+                    for i in 0..n {
+                        let (rx, ry, rz) = (px[i] - vx, py[i] - vy, pz[i] - vz);
+                        norm[i] = norm_from_squared(rx * rx + ry * ry + rz * rz, zero);
+                    }
+                }
+                done = known;
+            }
+            for (k, &([la, lb], gs, core)) in segments.iter().enumerate() {
+                let s = run * END_RUN + k;
+                let (ax, ay, az) = (segs.ax[s], segs.ay[s], segs.az[s]);
+                let (bx, by, bz) = (segs.bx[s], segs.by[s], segs.bz[s]);
+                let r1n = &buf[la as usize * B..][..n];
+                let r2n = &buf[lb as usize * B..][..n];
+                for i in 0..n {
+                    let (r1x, r1y, r1z) = (px[i] - ax, py[i] - ay, pz[i] - az);
+                    let (r2x, r2y, r2z) = (px[i] - bx, py[i] - by, pz[i] - bz);
+                    let r12 = r1n[i] * r2n[i];
+                    let den = r12 * (r12 + r1x * r2x + r1y * r2y + r1z * r2z) + core;
+                    let f = if den > tiny { gs * (r1n[i] + r2n[i]) / den } else { zero };
+                    u[i] += f * (r1y * r2z - r1z * r2y);
+                    v[i] += f * (r1z * r2x - r1x * r2z);
+                    w[i] += f * (r1x * r2y - r1y * r2x);
+                }
+            }
+        }
+    }
+}
+
 mod lattice;
+mod matrix;
+pub use matrix::{influence_matrix, influence_matrix_by_rings};
 mod tangent;
 mod tree;
 pub use tangent::add_induced_tangent;

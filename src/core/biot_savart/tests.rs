@@ -310,3 +310,101 @@ fn self_influence_is_zero_and_core_is_finite() {
     let near = segment_velocity(v3(0.5, 0.0, 1e-6), a, b, 1.0, 1e-4);
     assert!(near.norm() < 1.0, "core bounds the velocity: {near:?}");
 }
+
+/// The edge-shared, vectorised influence matrix is the ring-by-ring definition to the
+/// last bit (the direct sums' results must not move): a cambered, twisted grid, panel
+/// counts below, at and between the block size, with and without images and core.
+#[test]
+fn influence_matrix_is_the_ring_by_ring_sum_bit_for_bit() {
+    use crate::core::lattice::Lattice;
+    use crate::core::params::LastRing;
+    for (rows, cols) in [(2, 3), (3, 4), (4, 6), (7, 11)] {
+        let mut nodes = Vec::new();
+        for i in 0..rows {
+            for j in 0..cols {
+                let (x, y) = (0.1 * i as f64, 0.13 * j as f64 + 0.02 * i as f64);
+                nodes.push(v3(x + 0.01 * y * y, y, 0.05 * (3.0 * x).sin() + 0.1 * x * y));
+            }
+        }
+        for last in [LastRing::KatzPlotkin, LastRing::TrailingEdge] {
+            let mut lat = Lattice::default();
+            lat.build(&nodes, rows, cols, last);
+            for mirror in [false, true] {
+                for core2 in [0.0, 1e-4] {
+                    let (mut fast, mut reference) = (Vec::new(), Vec::new());
+                    influence_matrix(&lat, mirror, core2, &mut fast);
+                    influence_matrix_by_rings(&lat, mirror, core2, &mut reference);
+                    assert_eq!(fast.len(), reference.len());
+                    for (k, (a, b)) in fast.iter().zip(&reference).enumerate() {
+                        assert_eq!(a.to_bits(), b.to_bits(), "{rows}x{cols} mirror {mirror} core {core2}: entry {k}");
+                    }
+                    assert!(reference.iter().any(|x| *x != 0.0), "a matrix to compare");
+                }
+            }
+        }
+    }
+}
+
+/// The `f64` production sums (each point's distance to each lattice vertex once) are
+/// the per-segment kernel's to the last bit: two lattices numbered from 0 at different
+/// positions side by side (so two vertex groups), a set of plain segments, images,
+/// points on vertices and on images, point counts around the block size, serial and
+/// parallel work.
+#[test]
+fn vertex_sums_are_the_per_segment_sums_bit_for_bit() {
+    use crate::core::lattice::push_lattice_segments;
+    let (rows, cols) = (6, 5);
+    let grid = |dz: f64| -> Vec<Vec3<f64>> {
+        (0..rows * cols)
+            .map(|k| {
+                let (r, j) = ((k / cols) as f64, (k % cols) as f64);
+                v3(0.3 * r, 0.25 * j + 0.01 * r * r, dz + 0.05 * (r * j).sin())
+            })
+            .collect()
+    };
+    let (wing, wake) = (grid(0.0), grid(0.4));
+    let gamma: Vec<f64> = (0..(rows - 1) * (cols - 1)).map(|k| (0.7 * k as f64).cos()).collect();
+    let (mut span, mut chord, mut front) = (Segments::new(), Segments::new(), Segments::new());
+    push_lattice_segments(&wake, &gamma, rows, cols, true, Some(&mut span), Some(&mut chord));
+    span.split_front_into(2 * (cols - 1), &mut front);
+    let mut other = Segments::new();
+    push_lattice_segments(&wing, &gamma, rows, cols, true, Some(&mut other), None);
+    let mut plain = Segments::new();
+    plain.push(v3(-1.0, 0.2, 0.1), v3(2.0, 0.3, -0.1), 0.8);
+    let sets = [&other, &front, &span, &chord, &plain, &other];
+    for count in [1, 31, 32, 33, 500] {
+        let mut pts = Points::default();
+        for k in 0..count {
+            let x = k as f64;
+            pts.push(match k % 7 {
+                0 => wake[k % wake.len()],
+                1 => wake[k % wake.len()].mirror_y(),
+                2 => wing[k % wing.len()],
+                _ => v3(0.013 * x - 0.4, 0.011 * x - 1.2, 0.2 + 0.3 * (0.1 * x).sin()),
+            });
+        }
+        for core2 in [0.0, 1e-3] {
+            let (mut fast, mut reference) = (Velocities::default(), Velocities::default());
+            fast.zeroed(count);
+            reference.zeroed(count);
+            add_induced_sets(&sets, &pts, core2, &mut fast);
+            add_induced_sets_generic(&sets, &pts, core2, &mut reference);
+            for (c, (a, b)) in
+                [(&fast.u, &reference.u), (&fast.v, &reference.v), (&fast.w, &reference.w)].into_iter().enumerate()
+            {
+                for (i, (a, b)) in a.iter().zip(b.iter()).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "{count} points, core {core2}: component {c} at point {i}");
+                }
+            }
+            assert!(reference.u.iter().any(|x| *x != 0.0), "velocities to compare");
+        }
+    }
+    let groups: Vec<usize> = passes(&sets, 0.0)
+        .iter()
+        .map(|p| match p {
+            Pass::Plain(_) => 0,
+            Pass::Vertices(g) => g.sets.len(),
+        })
+        .collect();
+    assert_eq!(groups, [1, 3, 0, 1], "the wing's set, the wake's three sets in one group, the plain set, the wing's");
+}

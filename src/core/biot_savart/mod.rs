@@ -469,7 +469,7 @@ struct VertexGroup<'a, T> {
 /// it is first to use are computed, so they are still in cache when it reads them.
 const END_RUN: usize = 128;
 
-/// How one pass of [`add_induced_sets_generic`] sums: a plain set by [`kernel`], or a
+/// How one pass of [`add_induced_sets_vertices`] sums: a plain set by [`kernel`], or a
 /// vertex group by [`kernel_vertices`].
 enum Pass<'a, T> {
     Plain(&'a Segments<T>),
@@ -483,11 +483,9 @@ fn passes<'a, T: Real>(sets: &[&'a Segments<T>], core2: T) -> Vec<Pass<'a, T>> {
     let mut out: Vec<Pass<'a, T>> = Vec::new();
     // Local index of each end key (2 × vertex + image), for the group being built.
     let mut local: Vec<u32> = Vec::new();
-    let mut open = false;
     for &segs in sets {
         if segs.loose || segs.is_empty() {
             out.push(Pass::Plain(segs));
-            open = false;
             continue;
         }
         let keys = 2 * segs.vertices as usize;
@@ -504,7 +502,7 @@ fn passes<'a, T: Real>(sets: &[&'a Segments<T>], core2: T) -> Vec<Pass<'a, T>> {
                 })
             })
         };
-        let joins = open && matches!(out.last(), Some(Pass::Vertices(g)) if fits(g, &local));
+        let joins = matches!(out.last(), Some(Pass::Vertices(g)) if fits(g, &local));
         if !joins {
             local.clear();
             out.push(Pass::Vertices(VertexGroup {
@@ -551,7 +549,6 @@ fn passes<'a, T: Real>(sets: &[&'a Segments<T>], core2: T) -> Vec<Pass<'a, T>> {
         );
         g.sets.push(segs);
         g.segments.push(ends);
-        open = true;
     }
     out
 }
@@ -620,10 +617,10 @@ fn add_induced_sets_vertices<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, co
 }
 
 /// [`kernel`] over one vertex group for a block of at most [`VERTEX_BLOCK`] points:
-/// first each point's distance to every end of the group (one square root per end and
-/// point, where the plain kernel takes two per segment and point: about four times
-/// fewer on a lattice with its image), then the segments in order, each reading its
-/// two ends' distances. Every operation is the plain kernel's, in its order, so the
+/// the segments in order, each reading its two ends' distances to the points, each
+/// end's computed once, before the first run of [`END_RUN`] segments that uses it (one
+/// square root per end and point, where the plain kernel takes two per segment and
+/// point: about four times fewer on a lattice with its image). Every operation is the plain kernel's, in its order, so the
 /// sums are the same to the last bit.
 #[inline(always)]
 fn kernel_vertices<T: Real>(

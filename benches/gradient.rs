@@ -105,8 +105,15 @@ fn kernel_tangent<const N: usize>(b: divan::Bencher) {
 /// mirror images, 2078 segments, as lattice sets (vertices recorded) and as the same
 /// segments pushed one by one.
 fn lattice<const N: usize>() -> ([Segments<Tangent<N>>; 2], [Segments<Tangent<N>>; 2], Points<Tangent<N>>) {
+    lattice_of(50, 11)
+}
+
+/// [`lattice`] with `rows` x `cols` corners.
+fn lattice_of<const N: usize>(
+    rows: usize,
+    cols: usize,
+) -> ([Segments<Tangent<N>>; 2], [Segments<Tangent<N>>; 2], Points<Tangent<N>>) {
     use flapwing::core::lattice::push_lattice_segments;
-    let (rows, cols) = (50, 11);
     let t = |x: f64, k: usize| {
         let mut t = Tangent::<N>::constant(x);
         t.d = std::array::from_fn(|d| ((k + d) as f64).sin());
@@ -144,6 +151,22 @@ fn kernel_tangent_wake<const N: usize>(b: divan::Bencher, form: &str) {
     let sets = if form == "lattice" { [&lat[0], &lat[1]] } else { [&plain[0], &plain[1]] };
     let mut out = Velocities::default();
     b.bench_local(|| {
+        out.zeroed(pts.len());
+        add_induced_tangent(&sets, &pts, 1e-6, &mut out);
+        divan::black_box(out.u[0].d[0])
+    });
+}
+
+/// The lattice kernel, 28 directions, on lattices of 11 corners across and 25, 50, 100
+/// and 200 rows (the 12 x 20 / 80 run's wake reaches 101 x 21): the time per
+/// segment–point pair against the size of the vertex tables.
+#[divan::bench(args = [25, 50, 100, 200])]
+fn kernel_tangent_wake_rows(b: divan::Bencher, rows: usize) {
+    let (lat, _, pts) = lattice_of::<28>(rows, 11);
+    let sets = [&lat[0], &lat[1]];
+    let pairs = pts.len() * (lat[0].len() + lat[1].len());
+    let mut out = Velocities::default();
+    b.counter(divan::counter::ItemsCount::new(pairs)).bench_local(|| {
         out.zeroed(pts.len());
         add_induced_tangent(&sets, &pts, 1e-6, &mut out);
         divan::black_box(out.u[0].d[0])

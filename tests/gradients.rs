@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use flapwing::core::sensitivity::{Gradients, Method, gradients};
+use flapwing::core::sensitivity::{Gradients, Method, gradients, gradients_of};
 
 /// Largest difference over every gradient entry of every function, relative to that
 /// function's largest gradient entry, or to 1e-8 per unit where that is smaller (a KS
@@ -133,6 +133,28 @@ fn direct_matches_dual_numbers_for_splines() {
     let grouped = direct_gradients(&q, 5).expect("direct runs");
     let w = worst(&one, &grouped);
     assert!(w < 1e-13, "grouped vs one run {w:.2e}");
+    // A few variables alone (`gradient --variable`), out of the case's order: each
+    // column is the full gradient's for that variable. Dual numbers and differences run
+    // the same arithmetic per variable (bit for bit); the direct run is narrower (width 4
+    // instead of 28, another kernel below 8 directions), so to roundoff.
+    let all = flapwing::core::sensitivity::design_variables(&q);
+    let picked = [27, 3, 14];
+    let some: Vec<_> = picked.iter().map(|&k| all[k].clone()).collect();
+    let column =
+        |g: &Gradients, k: usize| [g.cl.gradient[k], g.ct.gradient[k], g.cp.gradient[k], g.efficiency.gradient[k]];
+    for method in [Method::Direct, Method::Dual, Method::FiniteDifference { step: 1e-5 }] {
+        let full = if method == Method::Direct { one.clone() } else { gradients(&q, method).expect("runs") };
+        let part = gradients_of(&q, method, some.clone()).expect("runs");
+        assert_eq!(part.variables, some);
+        assert_eq!(part.cl.value, full.cl.value, "{method:?}: the values are the same simulation");
+        for (j, &k) in picked.iter().enumerate() {
+            let (a, b) = (column(&part, j), column(&full, k));
+            for (x, y) in a.iter().zip(&b) {
+                let tol = if method == Method::Direct { 1e-13 * y.abs().max(1e-8) } else { 0.0 };
+                assert!((x - y).abs() <= tol, "{method:?} {}: {a:?} vs {b:?}", some[j].name);
+            }
+        }
+    }
 }
 
 /// Units: a gradient per degree is the gradient per radian times π/180. The twist

@@ -4,7 +4,7 @@
 use super::{Budget, open, within_budget};
 use anyhow::{Context, Result, bail};
 use flapwing::core::params::{Mode, Params};
-use flapwing::core::sensitivity::{Function, Method, ModalSensitivity, design_variables, gradients};
+use flapwing::core::sensitivity::{Function, Method, ModalSensitivity, design_variables, gradients_of};
 use flapwing::core::solver::Simulation;
 use flapwing::output;
 use flapwing::output::run_dir::RunDir;
@@ -31,7 +31,7 @@ pub struct Args {
     /// direct method seeded per step, one run per mode and 32 steps).
     #[arg(long)]
     modal: bool,
-    /// Only these variables (repeatable); default: every scheduled coefficient.
+    /// Differentiate only these variables (repeatable); default: every scheduled coefficient.
     #[arg(long = "variable", value_name = "NAME")]
     variables: Vec<String>,
     /// Output folder (default: a fresh runs/<case>-gradient-NNN).
@@ -69,22 +69,21 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     if let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str())) {
         bail!("--variable {bad}: no such design variable in {}; it has: {}", path.display(), names.join(", "));
     }
-    let directions = if method == Method::Direct { all.len() } else { 1 };
+    // Only the variables asked for are differentiated (in the case's order).
+    let vars: Vec<_> = all.into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
+    let directions = if method == Method::Direct { vars.len() } else { 1 };
     within_budget(path, &params, directions, budget)?;
     let run = RunDir::new(out.as_deref(), path, "-gradient", force)?;
     let started = Instant::now();
-    let g = gradients(&params, method).with_context(|| format!("{}: simulation failed", path.display()))?;
+    let g = gradients_of(&params, method, vars).with_context(|| format!("{}: simulation failed", path.display()))?;
     let seconds = started.elapsed().as_secs_f64();
-    let keep: Vec<usize> =
-        (0..g.variables.len()).filter(|&k| only.is_empty() || only.contains(&g.variables[k].name)).collect();
     // The means judged as simulate judges them: η (and its gradient) only where it is
     // defined, a warning for what is physically impossible.
     let verdict = flapwing::core::sanity::judge(&g.means(), &params);
-    let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
-    let func = |f: &Function| serde_json::json!({ "value": f.value, "gradient": pick(&f.gradient) });
+    let func = |f: &Function| serde_json::json!({ "value": f.value, "gradient": f.gradient });
     let ks: Vec<_> =
         g.ks.iter()
-            .map(|(step, f)| serde_json::json!({ "step": step, "value": f.value, "gradient": pick(&f.gradient) }))
+            .map(|(step, f)| serde_json::json!({ "step": step, "value": f.value, "gradient": f.gradient }))
             .collect();
     let json = serde_json::json!({
         "case": path.display().to_string(),
@@ -93,8 +92,8 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
             Method::Dual => "dual".to_string(),
             Method::FiniteDifference { step } => format!("fd (central, step {step})"),
         },
-        "design_variables": keep.iter().map(|&k| g.variables[k].name.clone()).collect::<Vec<_>>(),
-        "values": keep.iter().map(|&k| g.variables[k].value).collect::<Vec<_>>(),
+        "design_variables": g.variables.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
+        "values": g.variables.iter().map(|v| v.value).collect::<Vec<_>>(),
         "functions": {
             "CL": func(&g.cl), "CT": func(&g.ct), "CP": func(&g.cp),
             "efficiency": verdict.efficiency.map(|_| func(&g.efficiency)), "KS": ks,
@@ -114,10 +113,10 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     say!(
         "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
         path.display(),
-        keep.len(),
-        g.cl.gradient[keep[0]],
-        g.ct.gradient[keep[0]],
-        g.efficiency.gradient[keep[0]],
+        g.variables.len(),
+        g.cl.gradient[0],
+        g.ct.gradient[0],
+        g.efficiency.gradient[0],
         seconds,
         file.display()
     )?;

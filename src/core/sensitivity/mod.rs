@@ -212,7 +212,11 @@ fn direct_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<
 /// [`Method::Direct`] with the variables taken `group` at a time (`1..=32`), one run per
 /// group (the runs repeat the value computation, so fewer, wider runs cost less).
 pub fn direct_gradients(p: &Params<f64>, group: usize) -> Result<Gradients, SolveError> {
-    let vars = design_variables(p);
+    direct_in_groups(p, design_variables(p), group)
+}
+
+/// [`Method::Direct`] along `vars`, `group` of them a run.
+fn direct_in_groups(p: &Params<f64>, vars: Vec<DesignVariable>, group: usize) -> Result<Gradients, SolveError> {
     let mut base = None;
     let mut columns = Vec::with_capacity(vars.len());
     for g in vars.chunks(group.clamp(1, MAX_DIRECTIONS)) {
@@ -235,10 +239,18 @@ pub fn values(p: &Params<f64>) -> Result<Gradients, SolveError> {
 
 /// Values and gradients of all functions with respect to every design variable.
 pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveError> {
+    gradients_of(p, method, design_variables(p))
+}
+
+/// Values and gradients of all functions with respect to `vars` alone (some of
+/// [`design_variables`], in any order): the runs differentiate only those, so one
+/// variable costs one direct run of width 2, one dual run or three simulations,
+/// whatever the number of variables the case has. Each column is the one
+/// [`gradients`] gives for that variable.
+pub fn gradients_of(p: &Params<f64>, method: Method, vars: Vec<DesignVariable>) -> Result<Gradients, SolveError> {
     if method == Method::Direct {
-        return direct_gradients(p, MAX_DIRECTIONS);
+        return direct_in_groups(p, vars, MAX_DIRECTIONS);
     }
-    let vars = design_variables(p);
     let runs: Vec<(Outputs, Outputs)> =
         vars.par_iter()
             .map(|v| match method {

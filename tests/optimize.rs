@@ -361,3 +361,30 @@ fn constraint_margins_name_each_constraint() {
     let lift = (start.g.cl.value - problem.baseline.cl) / problem.baseline.cl.abs();
     assert!((margins[0].1 - lift).abs() < 1e-12, "{} vs {lift}", margins[0].1);
 }
+
+/// The gradient check: on the paper's cases (Table 3 row 2 at a twisted design, row
+/// 6 at its start) the direct method and central differences agree; with a vortex core
+/// of 0.001 chords, where the k = 0.75 free wake makes the means rough (docs/method.md,
+/// the vortex core), the check names the variable and the two derivatives. At zero
+/// amplitude (row 2's start) the sin/cos parts are held at the amplitude's floor, so
+/// no variable is checked.
+#[test]
+fn the_gradient_check_passes_smooth_cases_and_flags_rough_ones() {
+    use flapwing::core::optimize::{GRADIENT_CHECK_TOLERANCE, Warning};
+    let twisted = [12.0, -7.0];
+    let row2 = Problem::new(shipped("table3-row2.toml", &[])).expect("problem");
+    let row6 = Problem::new(shipped("table3-row6.toml", &[])).expect("problem");
+    for (problem, x) in [(&row2, twisted.to_vec()), (&row6, row6.start()), (&row2, row2.start())] {
+        let e = problem.evaluate(&x).expect("runs");
+        assert_eq!(problem.gradient_check(&e).expect("check runs"), None, "{x:?}");
+    }
+    let rough = Problem::new(shipped("table3-row2.toml", &["wake.core_radius_chords=0.001"])).expect("problem");
+    let e = rough.evaluate(&twisted).expect("runs");
+    match rough.gradient_check(&e).expect("check runs") {
+        Some(Warning::RoughGradient { variable, direct, central, .. }) => {
+            assert!(rough.variables.iter().any(|v| v.name == variable), "{variable}");
+            assert!((direct - central).abs() > GRADIENT_CHECK_TOLERANCE * direct.abs().max(central.abs()));
+        }
+        other => panic!("expected a rough gradient, got {other:?}"),
+    }
+}

@@ -103,7 +103,8 @@ pub enum Event {
     },
     /// Something the user should read about a job that goes on or has its result (an
     /// optimization's [`Warning`](crate::core::optimize::Warning)s: its start clamped
-    /// into its bounds, its points that could not be simulated, its end).
+    /// into its bounds, its points that could not be simulated, its end, its gradient
+    /// check).
     Notice(String),
     /// A run of design `generation` completed every step.
     Finished {
@@ -551,6 +552,20 @@ impl Solver {
         // The same warnings as the command line's (a design is always the result here).
         for w in outcome.warnings(evaluations) {
             let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
+        }
+        // And the command line's gradient check (two plain simulations), unless stopped.
+        if let Some(e) = outcome.history.iter().rev().find(|e| e.gradient).filter(|_| !stopped()) {
+            match problem.gradient_check(e) {
+                Ok(Some(w)) => {
+                    let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
+                }
+                Ok(None) => {}
+                Err(err) => {
+                    let _ = self
+                        .events
+                        .send(Event::Notice(format!("optimize: the gradient check could not simulate: {err}")));
+                }
+            }
         }
         let Some(best) = outcome.chosen().map(|i| &outcome.history[i]) else {
             let error = WorkerError::NothingSimulated(outcome.status.clone());

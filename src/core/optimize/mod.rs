@@ -172,6 +172,19 @@ pub enum Warning {
     EvaluationLimit(u32),
     /// No design satisfies every constraint; the least-violating is the result.
     Infeasible,
+    /// The gradient check ([`Problem::gradient_check`]) found the direct method and
+    /// central differences apart: the means are rough in the design here, and the
+    /// gradients the optimizer followed say little about which way it improves.
+    RoughGradient {
+        /// The variable checked (the optimizer's, in case units).
+        variable: String,
+        /// The function whose derivatives disagree (`C_L`, `C_T`, `C_P` or `efficiency`).
+        function: &'static str,
+        /// Its derivative by the direct method.
+        direct: f64,
+        /// Its central difference, step [`GRADIENT_CHECK_STEP`].
+        central: f64,
+    },
 }
 
 impl std::fmt::Display for Warning {
@@ -188,6 +201,14 @@ impl std::fmt::Display for Warning {
                 write!(f, "stopped at the evaluation limit ({limit}) before SLSQP's tolerances were met")
             }
             Warning::Infeasible => f.write_str("no feasible design found"),
+            Warning::RoughGradient { variable, function, direct, central } => write!(
+                f,
+                "gradient check: d{function}/d{variable} is {direct:.4e} by the direct method but \
+                 {central:.4e} by central differences (step {GRADIENT_CHECK_STEP}): the means are rough in the \
+                 design here and the gradients follow the roughness, so this optimum may not be one (at high \
+                 reduced frequency a larger wake.core_radius_chords smooths them; docs/paper-results.md, \
+                 \"Gradients at refined resolutions\")"
+            ),
         }
     }
 }
@@ -197,7 +218,67 @@ impl Problem {
     pub fn start_warnings(&self, x: &[f64]) -> Vec<Warning> {
         self.out_of_bounds(x).into_iter().map(Warning::StartOutsideBounds).collect()
     }
+
+    /// Check the gradients of `e` (an evaluation with gradients) against central
+    /// differences of step [`GRADIENT_CHECK_STEP`] along the variable that the
+    /// efficiency's gradient is largest in (two plain simulations; not a `sin_cos`
+    /// part near zero amplitude, where the amplitude is held at its floor; none at
+    /// all where every variable is such a part):
+    /// [`Warning::RoughGradient`] for the function that disagrees most, where the two
+    /// differ by more than [`GRADIENT_CHECK_TOLERANCE`] of the larger (derivatives
+    /// below 1e-5 of the function's value per case unit are not compared: there the
+    /// difference's own error may be the larger). Where the means are smooth the two
+    /// agree to O(step²) (to 1e-6 on the paper's cases); where a free wake with too
+    /// small a vortex core for its resolution makes them rough at every scale, not even
+    /// in sign.
+    pub fn gradient_check(&self, e: &Evaluation) -> Result<Option<Warning>, SolveError> {
+        let de = &e.g.efficiency.gradient;
+        let smooth = |k: &usize| self.smooth_along(&e.x, *k, GRADIENT_CHECK_STEP);
+        let Some(k) = (0..de.len()).filter(smooth).max_by(|&a, &b| de[a].abs().total_cmp(&de[b].abs())) else {
+            return Ok(None);
+        };
+        let at = |s: f64| {
+            let mut x = e.x.clone();
+            x[k] += s * GRADIENT_CHECK_STEP;
+            self.evaluate_value(&x)
+        };
+        let (plus, minus) = (at(1.0)?, at(-1.0)?);
+        let functions = |g: &Gradients| [&g.cl, &g.ct, &g.cp, &g.efficiency].map(|f| f.value);
+        let (fp, fm) = (functions(&plus.g), functions(&minus.g));
+        let names = ["C_L", "C_T", "C_P", "efficiency"];
+        let mut worst: Option<(f64, Warning)> = None;
+        for (j, f) in [&e.g.cl, &e.g.ct, &e.g.cp, &e.g.efficiency].into_iter().enumerate() {
+            let (direct, central) = (f.gradient[k], (fp[j] - fm[j]) / (2.0 * GRADIENT_CHECK_STEP));
+            let scale = direct.abs().max(central.abs());
+            let off = (direct - central).abs();
+            // NaN compares false, so a NaN difference is no verdict either way.
+            if scale > 1e-5 * f.value.abs() && off > GRADIENT_CHECK_TOLERANCE * scale {
+                let w = Warning::RoughGradient {
+                    variable: self.variables[k].name.clone(),
+                    function: names[j],
+                    direct,
+                    central,
+                };
+                if worst.as_ref().is_none_or(|(o, _)| off / scale > *o) {
+                    worst = Some((off / scale, w));
+                }
+            }
+        }
+        Ok(worst.map(|(_, w)| w))
+    }
 }
+
+/// The step of [`Problem::gradient_check`]'s central differences, in the variables'
+/// case units (degrees or chords), the tests' step: large beside roundoff, small
+/// beside the scale over which smooth means curve. (At 1e-3 some smooth paper cases
+/// already curve: Table 3 row 6's `bend2.knots_chords[0]` has dC_L 0.66 per chord by
+/// the direct method and by differences of 1e-5 and 1e-6, but 0.13 by differences of
+/// 1e-3.)
+pub const GRADIENT_CHECK_STEP: f64 = 1e-5;
+
+/// How far apart, relative to the larger, [`Problem::gradient_check`] lets the direct
+/// method and central differences be.
+pub const GRADIENT_CHECK_TOLERANCE: f64 = 0.1;
 
 impl Outcome {
     /// The warnings about how the run ended (run with at most `max_evals`

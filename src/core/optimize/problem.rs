@@ -189,6 +189,23 @@ impl Problem {
         self.settings.bounds[self.design[j].mode.index()]
     }
 
+    /// Whether the means are the smooth function of variable `k` between `x ∓ h`
+    /// that [`Problem::design_at`] makes them: not for a `sin_cos` part whose
+    /// amplitude comes within twice its floor on the way (there the amplitude is
+    /// held and the phase jumps).
+    pub(super) fn smooth_along(&self, x: &[f64], k: usize, h: f64) -> bool {
+        match self.slots[k] {
+            Slot::Plain(_) => true,
+            Slot::Harmonic { amplitude, sin, .. } => {
+                let (a, b) = if sin { (k, k + 1) } else { (k - 1, k) };
+                let other = if sin { x[b] } else { x[a] };
+                // The least amplitude on the segment x_k ∓ h, the other part fixed.
+                let near = if (x[k] - h..=x[k] + h).contains(&0.0) { 0.0 } else { x[k].abs() - h };
+                near.hypot(other) > 2e-6 * self.bound_of(amplitude)
+            }
+        }
+    }
+
     /// The start point (the case's own values), clamped into the bounds (see
     /// [`Problem::out_of_bounds`] for what was clamped).
     pub fn start(&self) -> Vec<f64> {

@@ -155,6 +155,30 @@ fn gradient_writes_json_and_refuses_what_does_not_exist() {
     }
 }
 
+/// The gradient check's warning reaches stderr and `summary.json`: Table 3 row 2 with a
+/// vortex core of 0.001 chords, where the k = 0.75 free wake makes the means rough
+/// (docs/method.md, the vortex core); with the default core, no such warning.
+#[test]
+fn optimize_warns_where_its_gradients_disagree_with_differences() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let row = case("table3-row2.toml");
+    for (core, rough) in [("0.001", true), ("0.05", false)] {
+        let out = dir.path().join(core);
+        let set = format!("wake.core_radius_chords={core}");
+        let args = ["optimize", &row, "--max-iter", "3", "--set", &set, "--out", out.to_str().expect("utf-8")];
+        let o = flapwing(&args, dir.path());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).expect("summary")).expect("json");
+        let warned = s["warnings"].as_array().expect("warnings").iter().any(|w| {
+            w.as_str().is_some_and(|w| w.starts_with("gradient check:") && w.contains("wake.core_radius_chords"))
+        });
+        assert_eq!(warned, rough, "core {core}: {}", s["warnings"]);
+        assert_eq!(stderr.contains("warning: gradient check:"), rough, "core {core}: {stderr}");
+    }
+}
+
 #[test]
 fn optimize_writes_a_runnable_optimum() {
     let dir = tempfile::tempdir().expect("temp dir");

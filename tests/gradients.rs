@@ -140,18 +140,25 @@ fn direct_matches_dual_numbers_for_splines() {
     let all = flapwing::core::sensitivity::design_variables(&q);
     let picked = [27, 3, 14];
     let some: Vec<_> = picked.iter().map(|&k| all[k].clone()).collect();
-    let column =
-        |g: &Gradients, k: usize| [g.cl.gradient[k], g.ct.gradient[k], g.cp.gradient[k], g.efficiency.gradient[k]];
+    // Every function's gradient, the KS values' included.
+    let functions = |g: &Gradients| {
+        let mut f = vec![g.cl.clone(), g.ct.clone(), g.cp.clone(), g.efficiency.clone()];
+        f.extend(g.ks.iter().map(|(_, f)| f.clone()));
+        f
+    };
     for method in [Method::Direct, Method::Dual, Method::FiniteDifference { step: 1e-5 }] {
         let full = if method == Method::Direct { one.clone() } else { gradients(&q, method).expect("runs") };
         let part = gradients_of(&q, method, some.clone()).expect("runs");
         assert_eq!(part.variables, some);
-        assert_eq!(part.cl.value, full.cl.value, "{method:?}: the values are the same simulation");
-        for (j, &k) in picked.iter().enumerate() {
-            let (a, b) = (column(&part, j), column(&full, k));
-            for (x, y) in a.iter().zip(&b) {
-                let tol = if method == Method::Direct { 1e-13 * y.abs().max(1e-8) } else { 0.0 };
-                assert!((x - y).abs() <= tol, "{method:?} {}: {a:?} vs {b:?}", some[j].name);
+        assert_eq!(part.ks.len(), full.ks.len());
+        for (a, b) in functions(&part).iter().zip(&functions(&full)) {
+            assert_eq!(a.value, b.value, "{method:?}: the values are the same simulation's");
+            // Relative to the function's largest gradient entry, as `worst` does.
+            let scale = b.gradient.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-8);
+            for (j, &k) in picked.iter().enumerate() {
+                let (x, y) = (a.gradient[j], b.gradient[k]);
+                let tol = if method == Method::Direct { 1e-13 * scale } else { 0.0 };
+                assert!((x - y).abs() <= tol, "{method:?} {}: {x} vs {y}", some[j].name);
             }
         }
     }

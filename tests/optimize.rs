@@ -367,14 +367,17 @@ fn constraint_margins_name_each_constraint() {
 /// of 0.001 chords, where the k = 0.75 free wake makes the means rough (docs/method.md,
 /// the vortex core), the check names the variable and the two derivatives. At zero
 /// amplitude (row 2's start) the sin/cos parts are held at the amplitude's floor, so
-/// no variable is checked.
+/// no variable is checked; with one part zero and the other not, both are.
 #[test]
 fn the_gradient_check_passes_smooth_cases_and_flags_rough_ones() {
     use flapwing::core::optimize::{GRADIENT_CHECK_TOLERANCE, Warning};
     let twisted = [12.0, -7.0];
     let row2 = Problem::new(shipped("table3-row2.toml", &[])).expect("problem");
     let row6 = Problem::new(shipped("table3-row6.toml", &[])).expect("problem");
-    for (problem, x) in [(&row2, twisted.to_vec()), (&row6, row6.start()), (&row2, row2.start())] {
+    // (One part zero and the other not: the zero part is checked, its pair's amplitude
+    // is 12°.)
+    let points = [twisted.to_vec(), vec![0.0, 12.0], vec![12.0, 0.0]];
+    for (problem, x) in points.into_iter().map(|x| (&row2, x)).chain([(&row6, row6.start()), (&row2, row2.start())]) {
         let e = problem.evaluate(&x).expect("runs");
         assert_eq!(problem.gradient_check(&e).expect("check runs"), None, "{x:?}");
     }

@@ -451,3 +451,26 @@ fn optimize_and_gradient_sweeps_collect_their_own_columns() {
     );
     assert!(!root.join("nograd").exists());
 }
+
+/// Every shipped sweep file (assets/sweeps, the docs' commands) loads, and each of
+/// its points is a case that resolves: a sweep a user copies from the docs runs.
+#[test]
+fn the_shipped_sweeps_are_valid() {
+    use flapwing::sweep::Spec;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/sweeps");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("assets/sweeps")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    for file in files {
+        let spec = Spec::load(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let points = spec.points().unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(!points.is_empty(), "{}", file.display());
+        for p in &points {
+            p.case.resolve().unwrap_or_else(|e| panic!("{} point {}: {e}", file.display(), p.index));
+        }
+    }
+}

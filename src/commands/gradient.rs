@@ -70,6 +70,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         bail!("--variable {bad}: no such design variable in {}; it has: {}", path.display(), names.join(", "));
     }
     // Only the variables asked for are differentiated (in the case's order).
+    let total = all.len();
     let vars: Vec<_> = all.into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
     let directions = if method == Method::Direct { vars.len() } else { 1 };
     within_budget(path, &params, directions, budget)?;
@@ -111,9 +112,11 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         tell!("warning: {}: {w}", path.display());
     }
     say!(
-        "{}: {} design variables, dCL {:.4e}, dCT {:.4e}, deta {:.4e} (first variable, per unit), {:.2} s -> {}",
+        "{}: {} of {} design variables, along {}: dCL {:.4e}, dCT {:.4e}, deta {:.4e} (per unit), {:.2} s -> {}",
         path.display(),
         g.variables.len(),
+        total,
+        g.variables[0].name,
         g.cl.gradient[0],
         g.ct.gradient[0],
         g.efficiency.gradient[0],

@@ -203,8 +203,9 @@ impl std::fmt::Display for Warning {
             Warning::Infeasible => f.write_str("no feasible design found"),
             Warning::RoughGradient { variable, function, direct, central } => write!(
                 f,
-                "gradient check: d{function}/d{variable} is {direct:.4e} by the direct method but \
-                 {central:.4e} by central differences (step {GRADIENT_CHECK_STEP}): the means are rough in the \
+                "gradient check: the derivative of {function} along {variable} is {direct:.4e} by the direct \
+                 method but {central:.4e} by central differences (step {GRADIENT_CHECK_STEP:e} in the variable's \
+                 units): the means are rough in the \
                  design here and the gradients follow the roughness, so this optimum may not be one (at high \
                  reduced frequency a larger wake.core_radius_chords smooths them; docs/paper-results.md, \
                  \"Gradients at refined resolutions\")"
@@ -234,7 +235,11 @@ impl Problem {
     pub fn gradient_check(&self, e: &Evaluation) -> Result<Option<Warning>, SolveError> {
         let de = &e.g.efficiency.gradient;
         let smooth = |k: &usize| self.smooth_along(&e.x, *k, GRADIENT_CHECK_STEP);
-        let Some(k) = (0..de.len()).filter(smooth).max_by(|&a, &b| de[a].abs().total_cmp(&de[b].abs())) else {
+        let Some(k) = (0..de.len())
+            .filter(|&k| de[k].is_finite())
+            .filter(smooth)
+            .max_by(|&a, &b| de[a].abs().total_cmp(&de[b].abs()))
+        else {
             return Ok(None);
         };
         let at = |s: f64| {

@@ -453,3 +453,36 @@ fn physical(params: &Params<f64>, g: &Gradients) -> Result<(), SolveError> {
         Some(w) => Err(SolveError::Unphysical(w.clone())),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Problem;
+
+    /// Which variables the gradient check may step along: a spline knot always; a
+    /// sin/cos part where its pair's amplitude stays above twice the floor (1e-6 of the
+    /// 45° bound) on the step, whichever part is zero.
+    #[test]
+    fn smooth_along_skips_only_steps_near_zero_amplitude() {
+        let text = crate::cases::shipped("table3-row2").expect("shipped case");
+        let params = crate::case::Case::from_toml_str(text, "table3-row2.toml", &[])
+            .expect("valid")
+            .resolve()
+            .expect("resolves");
+        let p = Problem::new(params).expect("problem");
+        let h = 1e-5;
+        // Variables 0 and 1: twist1's sine and cosine parts.
+        for (x, smooth) in [
+            ([0.0, 0.0], [false, false]),
+            ([0.0, 12.0], [true, true]),
+            ([12.0, 0.0], [true, true]),
+            ([9.5e-5, 0.0], [false, true]),
+            ([0.0, -9.5e-5], [true, false]),
+            ([5e-5, 0.0], [false, false]),
+            ([2e-4, 0.0], [true, true]),
+        ] {
+            for k in 0..2 {
+                assert_eq!(p.smooth_along(&x, k, h), smooth[k], "x {x:?}, variable {k}");
+            }
+        }
+    }
+}

@@ -243,7 +243,7 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
 }
 
 /// Values and gradients of all functions with respect to `vars` alone (some of
-/// [`design_variables`], in any order): the runs differentiate only those, so one
+/// [`design_variables`], each at most once, in any order): the runs differentiate only those, so one
 /// variable costs one direct run of width 2, one dual run or three simulations,
 /// whatever the number of variables the case has. Each column is the one
 /// [`gradients`] gives for that variable.

@@ -239,19 +239,13 @@ pub fn optimize_case(
     // The gradients the run followed, checked once against central differences (two
     // plain simulations) at its last point with gradients (the start of rows 2–4 has
     // every sinusoid at zero amplitude, where no check runs).
-    let check = match outcome.history.iter().rev().find(|e| e.gradient) {
-        Some(e) if !interrupted => problem.gradient_check(e),
-        _ => Ok(None),
-    };
+    let check = if interrupted { None } else { problem.check_outcome(&outcome) };
     let mut warnings: Vec<String> = start_warnings
         .iter()
         .chain(&outcome.warnings(max_iter))
-        .chain(check.as_ref().ok().and_then(Option::as_ref))
+        .chain(&check)
         .map(|w| said(w, feasible, target))
         .collect();
-    if let Err(e) = &check {
-        warnings.push(format!("the gradient check could not simulate: {e}"));
-    }
     let best = &outcome.history[outcome.chosen().unwrap_or(0)];
     let (optimum, valid) = match case_at(case, &problem, &best.x) {
         Ok(c) => (c, true),

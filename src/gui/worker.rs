@@ -554,18 +554,8 @@ impl Solver {
             let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
         }
         // And the command line's gradient check (two plain simulations), unless stopped.
-        if let Some(e) = outcome.history.iter().rev().find(|e| e.gradient).filter(|_| !stopped()) {
-            match problem.gradient_check(e) {
-                Ok(Some(w)) => {
-                    let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
-                }
-                Ok(None) => {}
-                Err(err) => {
-                    let _ = self
-                        .events
-                        .send(Event::Notice(format!("optimize: the gradient check could not simulate: {err}")));
-                }
-            }
+        if let Some(w) = if stopped() { None } else { problem.check_outcome(&outcome) } {
+            let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
         }
         let Some(best) = outcome.chosen().map(|i| &outcome.history[i]) else {
             let error = WorkerError::NothingSimulated(outcome.status.clone());

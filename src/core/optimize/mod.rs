@@ -185,6 +185,8 @@ pub enum Warning {
         /// Its central difference, step [`GRADIENT_CHECK_STEP`].
         central: f64,
     },
+    /// The gradient check's simulations failed, for this reason.
+    GradientCheckFailed(String),
 }
 
 impl std::fmt::Display for Warning {
@@ -210,6 +212,7 @@ impl std::fmt::Display for Warning {
                  reduced frequency a larger wake.core_radius_chords smooths them; docs/paper-results.md, \
                  \"Gradients at refined resolutions\")"
             ),
+            Warning::GradientCheckFailed(why) => write!(f, "the gradient check could not simulate: {why}"),
         }
     }
 }
@@ -270,6 +273,14 @@ impl Problem {
             }
         }
         Ok(worst.map(|(_, w)| w))
+    }
+
+    /// [`Problem::gradient_check`] at `outcome`'s last point with gradients (none where
+    /// it has none), a failed simulation as [`Warning::GradientCheckFailed`]: what the
+    /// command line and the window report after an optimization.
+    pub fn check_outcome(&self, outcome: &Outcome) -> Option<Warning> {
+        let e = outcome.history.iter().rev().find(|e| e.gradient)?;
+        self.gradient_check(e).unwrap_or_else(|err| Some(Warning::GradientCheckFailed(err.to_string())))
     }
 }
 

@@ -197,8 +197,8 @@ impl Problem {
         match self.slots[k] {
             Slot::Plain(_) => true,
             Slot::Harmonic { amplitude, sin, .. } => {
-                let (a, b) = if sin { (k, k + 1) } else { (k - 1, k) };
-                let other = if sin { x[b] } else { x[a] };
+                // The pair's other part: the cosine follows its sine.
+                let other = if sin { x[k + 1] } else { x[k - 1] };
                 // The least amplitude on the segment x_k ∓ h, the other part fixed.
                 let near = if (x[k] - h..=x[k] + h).contains(&0.0) { 0.0 } else { x[k].abs() - h };
                 near.hypot(other) > 2e-6 * self.bound_of(amplitude)

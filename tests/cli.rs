@@ -289,6 +289,52 @@ fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("table2 or table3"));
 }
 
+/// `study --warm-start DIR` starts each optimized row from the optimum an earlier
+/// study wrote (here at another resolution), says so in table.md, and refuses a
+/// folder without a row's optimum before anything is written.
+#[test]
+fn study_warm_starts_rows_from_an_earlier_study() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    let o = flapwing(&["study", "table3", "--rows", "2", "--max-iter", "3", "--out", "coarse"], root);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let optimum: toml::Table =
+        toml::from_str(&std::fs::read_to_string(root.join("coarse/row2/optimum.toml")).expect("optimum"))
+            .expect("toml");
+    let amplitude = optimum["morphing"]["twist1"]["amplitude_deg"].as_float().expect("amplitude");
+    assert!(amplitude > 1.0, "row 2 moved off the unmorphed wing: {amplitude}");
+    let finer = ["--set", "mesh.spanwise=12"];
+    let o = flapwing(
+        &[
+            &["study", "table3", "--rows", "1,2", "--max-iter", "2", "--warm-start", "coarse", "--out", "fine"],
+            &finer[..],
+        ]
+        .concat(),
+        root,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let it = std::fs::read_to_string(root.join("fine/row2/iterations.csv")).expect("row 2 iterations");
+    let mut r = csv::Reader::from_reader(it.as_bytes());
+    let col = r.headers().expect("header").iter().position(|h| h == "twist1.amplitude_deg").expect("column");
+    let first: f64 = r.records().next().expect("a row").expect("record")[col].parse().expect("number");
+    // The start is the optimum's amplitude, back from its sine and cosine parts.
+    assert!((first - amplitude).abs() < 1e-9 * amplitude, "row 2 started at {first}, the optimum is {amplitude}");
+    let md = std::fs::read_to_string(root.join("fine/table.md")).expect("table.md");
+    assert!(
+        md.contains(&format!("Row 2 started from the optimum in {}", Path::new("coarse/row2/optimum.toml").display())),
+        "{md}"
+    );
+    // Row 4 has no optimum in `coarse`: refused, nothing written.
+    let o = flapwing(&["study", "table3", "--rows", "1,4", "--warm-start", "coarse", "--out", "none"], root);
+    assert_eq!(o.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("--warm-start coarse:") && stderr.contains("row4") && stderr.contains("does not exist"),
+        "{stderr}"
+    );
+    assert!(!root.join("none").exists(), "refused before any row");
+}
+
 /// A row that fails (here its folder cannot be made: a file stands in the way) is
 /// marked failed in the table with its reason, the later rows still run, and the
 /// study ends with an error naming the row.

@@ -316,6 +316,22 @@ fn a_start_outside_the_bounds_is_clamped_and_named() {
     .expect("problem");
     let raw: Vec<f64> = other.variables.iter().map(|v| v.value).collect();
     assert_eq!(other.out_of_bounds(&raw), ["twist1.amplitude_deg = 50 is above its bound 45"]);
+    // An optimum's amplitude may lie above its bound by what SLSQP's constraint
+    // tolerance lets through (a²/45² − 1 ≤ 1e-6): Table 3 row 4's optimum at the
+    // paper's resolution wrote 45.000000000210974, not reported; 45.0001 is.
+    for (amplitude, reported) in [("45.000000000210974", false), ("45.0001", true)] {
+        let written = Problem::new(shipped(
+            "table3-row2.toml",
+            &[
+                COARSE.as_slice(),
+                &[&format!("morphing.twist1.amplitude_deg={amplitude}"), "morphing.twist1.phase_deg=72.6"],
+            ]
+            .concat(),
+        ))
+        .expect("problem");
+        let raw: Vec<f64> = written.variables.iter().map(|v| v.value).collect();
+        assert_eq!(!written.out_of_bounds(&raw).is_empty(), reported, "amplitude {amplitude}");
+    }
     let knots = Problem::new(shipped(
         "table3-row5.toml",
         &[COARSE.as_slice(), &["morphing.bend1.knots_chords=[0, 0.9, 0, 0, -0.2, 0, 0]"]].concat(),

@@ -27,6 +27,10 @@ pub struct Args {
     /// resolution: --set mesh.chordwise=12 --set mesh.spanwise=20 --set time.steps_per_period=80.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Start each optimized row from the optimum an earlier study wrote in this folder
+    /// (`DIR/rowN/optimum.toml`), e.g. one at the paper's resolution before a refined one.
+    #[arg(long, value_name = "DIR")]
+    warm_start: Option<PathBuf>,
     /// Output folder (default: a fresh runs/<table>-study-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -38,7 +42,7 @@ pub struct Args {
 }
 
 /// Run the table's rows ([`study`]); print each row's one-line summary.
-pub fn run(Args { table, max_iter, rows, set, out, force, budget }: Args) -> Result<()> {
+pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: Args) -> Result<()> {
     let t = match table.as_str() {
         "table2" => 2,
         "table3" => 3,
@@ -69,9 +73,13 @@ pub fn run(Args { table, max_iter, rows, set, out, force, budget }: Args) -> Res
             super::within_budget(&path, &params, directions, budget)?;
         }
     }
+    let warm = match &warm_start {
+        Some(from) => warm_starts(from, &rows)?,
+        None => Vec::new(),
+    };
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
     interrupt::polled();
-    let done = study(t, max_iter, &rows, &set, run.path(), run.target());
+    let done = study(t, max_iter, &rows, &set, &warm, run.path(), run.target());
     // A study that failed or was interrupted keeps the rows it finished.
     let dir = run.commit()?;
     let interrupted = || Interrupted(format!(": the rows so far are in {}", dir.join("table.md").display())).into();
@@ -98,6 +106,26 @@ pub fn run(Args { table, max_iter, rows, set, out, force, budget }: Args) -> Res
         return Err(interrupted());
     }
     Ok(())
+}
+
+/// The optimum each of `rows` (but row 1, which is not optimized) starts from: the
+/// earlier study's `from/rowN/optimum.toml`, each read and checked before anything runs.
+fn warm_starts(from: &Path, rows: &[usize]) -> Result<Vec<(usize, PathBuf, Case)>> {
+    let mut warm = Vec::new();
+    for &r in rows.iter().filter(|&&r| r != 1) {
+        let file = from.join(format!("row{r}")).join("optimum.toml");
+        if !file.is_file() {
+            bail!(
+                "--warm-start {}: {} does not exist (the folder of an earlier study with row {r}, e.g. runs/table3-study-001)",
+                from.display(),
+                file.display()
+            );
+        }
+        let case = Case::load(&file, &[]).with_context(|| format!("--warm-start {}", from.display()))?;
+        case.resolve().with_context(|| format!("--warm-start {}", file.display()))?;
+        warm.push((r, file, case));
+    }
+    Ok(warm)
 }
 
 /// The paper's efficiencies, rows 1–6 (Table 2: k = 0.1; Table 3: k = 0.75).
@@ -150,13 +178,16 @@ pub struct StudyRow {
 /// from its case with the schedules of the earlier optima carried in (the latest
 /// optimum of each mode; sinusoids sampled into spline knots). Writes
 /// `dir/rowN/…`, then `dir/table.csv` and `dir/table.md` (`dir` is the folder that
-/// will be `target`). An interrupt ends the row it is in (its best design so far
+/// will be `target`). A row with an entry in `warm` (row, its file, its case) starts
+/// from that optimum's variables instead (the case's, with the earlier optima carried
+/// in, keeps the rest). An interrupt ends the row it is in (its best design so far
 /// kept) and the study with it.
 pub fn study(
     table: u8,
     max_iter: u32,
     rows: &[usize],
     set: &[String],
+    warm: &[(usize, PathBuf, Case)],
     dir: &Path,
     target: &Path,
 ) -> Result<Vec<StudyRow>> {
@@ -189,19 +220,30 @@ pub fn study(
             for o in &optima {
                 carry_schedules(o, &mut case);
             }
-            tell!("{}: {}", path.display(), title);
+            let warm = warm.iter().find(|(w, _, _)| *w == r);
+            match warm {
+                Some((_, file, _)) => tell!("{} from {}: {}", path.display(), file.display(), title),
+                None => tell!("{}: {}", path.display(), title),
+            }
             std::fs::create_dir_all(&row_dir)
                 .with_context(|| format!("{}: cannot create", target.join(&row).display()))
                 .and_then(|()| {
-                    optimize_case(&path, &case, None, max_iter, Starts::default(), &row_dir, &target.join(&row)).map(
-                        |o| {
-                            for w in &o.warnings {
-                                tell!("row {r}: warning: {w}");
-                            }
-                            optima.push(o.optimum.clone());
-                            optimized_row(r, &title, paper[r - 1], &o)
-                        },
+                    optimize_case(
+                        &path,
+                        &case,
+                        warm.map(|(_, _, c)| c),
+                        max_iter,
+                        Starts::default(),
+                        &row_dir,
+                        &target.join(&row),
                     )
+                    .map(|o| {
+                        for w in &o.warnings {
+                            tell!("row {r}: warning: {w}");
+                        }
+                        optima.push(o.optimum.clone());
+                        optimized_row(r, &title, paper[r - 1], &o)
+                    })
                 })
         };
         // Interrupted before its first design point: nothing of the row to keep.
@@ -227,7 +269,7 @@ pub fn study(
             );
         }
         done.push(row);
-        write_table(table, &done, set, dir, target)?;
+        write_table(table, &done, set, warm, dir, target)?;
     }
     let failed: Vec<String> = done.iter().filter(|r| r.error.is_some()).map(|r| r.row.to_string()).collect();
     if !failed.is_empty() {
@@ -309,7 +351,14 @@ fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow:
 }
 
 /// `table.csv` and `table.md`: the rows so far beside the paper's.
-fn write_table(table: u8, rows: &[StudyRow], set: &[String], dir: &Path, target: &Path) -> Result<()> {
+fn write_table(
+    table: u8,
+    rows: &[StudyRow],
+    set: &[String],
+    warm: &[(usize, PathBuf, Case)],
+    dir: &Path,
+    target: &Path,
+) -> Result<()> {
     let paper_base = paper_efficiency(table).map_or(f64::NAN, |p| p[0]);
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
@@ -384,6 +433,9 @@ fn write_table(table: u8, rows: &[StudyRow], set: &[String], dir: &Path, target:
     }
     if !set.is_empty() {
         md.push_str(&format!("\nEvery row's case with `--set {}`.\n", set.join(" --set ")));
+    }
+    for (r, file, _) in warm.iter().filter(|(r, _, _)| rows.iter().any(|d| d.row == *r)) {
+        md.push_str(&format!("\nRow {r} started from the optimum in {}.\n", file.display()));
     }
     for r in rows {
         if let Some(e) = &r.error {

@@ -244,10 +244,14 @@ impl Problem {
                     self.upper[k]
                 )),
                 Slot::Harmonic { amplitude, sin: true, .. } => {
-                    // The amplitude comes back from its sine and cosine parts: 1e-12
-                    // relative absorbs that roundoff (40° at 60° gives 40.000000000000004).
+                    // SLSQP holds a²/bound² − 1 ≤ 0 to CONSTRAINT_TOLERANCE, so an
+                    // optimum read back as a start may lie above the bound by up to half
+                    // that, relative (Table 3 row 4's: 45.000000000210974 degrees at 45),
+                    // as may the amplitude that comes back from its sine and cosine parts
+                    // (40° at 60° gives 40.000000000000004): neither is reported (both
+                    // are clamped).
                     let (a, bound) = (x[k].hypot(x[k + 1]), self.bound_of(amplitude));
-                    if a > bound * (1.0 + 1e-12) {
+                    if a > bound * (1.0 + 0.5 * super::CONSTRAINT_TOLERANCE) {
                         out.push(format!("{} = {} is above its bound {bound}", self.design[amplitude].name, shown(a)));
                     }
                 }

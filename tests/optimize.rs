@@ -397,6 +397,38 @@ fn the_gradient_check_passes_smooth_cases_and_flags_rough_ones() {
         let e = problem.evaluate(&x).expect("runs");
         assert_eq!(problem.gradient_check(&e).expect("check runs"), None, "{x:?}");
     }
+    // The variable checked is the one the efficiency's gradient is largest in as the
+    // optimizer scales the variables (by their bounds): a doctored derivative of 1 per
+    // degree of twist (bound 45°) against 10 per chord of bending (a bound of a chord
+    // or less) checks the twist, where the doctored derivative is far off (by raw size
+    // it would check the bending, whose derivative is doctored too).
+    let row4 = Problem::new(shipped("table3-row4.toml", &[])).expect("problem");
+    let at = |name: &str| row4.variables.iter().position(|v| v.name == name).expect(name);
+    let (twist, bend) = (at("twist1.sin_deg"), at("bend1.sin_chords"));
+    assert!(
+        row4.scale(twist) == 45.0 && 10.0 * row4.scale(bend) < 45.0,
+        "scales {} and {}",
+        row4.scale(twist),
+        row4.scale(bend)
+    );
+    let mut x = vec![0.0; row4.variables.len()];
+    (x[twist], x[at("twist1.cos_deg")], x[bend], x[at("bend1.cos_chords")]) = (12.0, -7.0, 0.1, 0.05);
+    let mut e = row4.evaluate(&x).expect("runs");
+    for (k, d) in e.g.efficiency.gradient.iter_mut().enumerate() {
+        *d = if k == twist {
+            1.0
+        } else if k == bend {
+            10.0
+        } else {
+            0.0
+        };
+    }
+    match row4.gradient_check(&e).expect("check runs") {
+        Some(Warning::RoughGradient { variable, function, .. }) => {
+            assert_eq!((variable.as_str(), function), ("twist1.sin_deg", "efficiency"))
+        }
+        other => panic!("expected the doctored twist derivative to be caught, got {other:?}"),
+    }
     let rough = Problem::new(shipped("table3-row2.toml", &["wake.core_radius_chords=0.001"])).expect("problem");
     let e = rough.evaluate(&twisted).expect("runs");
     match rough.gradient_check(&e).expect("check runs") {

@@ -49,7 +49,7 @@ fn run(
     evaluate: &Evaluator,
 ) -> Outcome {
     let n = problem.variables.len();
-    let scale: Vec<f64> = (0..n).map(|k| problem.upper[k].abs().max(problem.lower[k].abs())).collect();
+    let scale: Vec<f64> = (0..n).map(|k| problem.scale(k)).collect();
     let bounds: Vec<(f64, f64)> = (0..n).map(|k| (problem.lower[k] / scale[k], problem.upper[k] / scale[k])).collect();
     let y0: Vec<f64> = (0..n.min(x0.len())).map(|k| x0[k] / scale[k]).collect();
     if let Err(why) = check_setup(&bounds, &y0) {

@@ -218,6 +218,12 @@ impl std::fmt::Display for Warning {
 }
 
 impl Problem {
+    /// Variable `k`'s scale in the optimizer (the larger of its bounds' magnitudes):
+    /// SLSQP works in `x[k] / scale(k)`, within [−1, 1].
+    pub fn scale(&self, k: usize) -> f64 {
+        self.upper[k].abs().max(self.lower[k].abs())
+    }
+
     /// The warnings about start `x` (before clamping): each variable outside its bounds.
     pub fn start_warnings(&self, x: &[f64]) -> Vec<Warning> {
         self.out_of_bounds(x).into_iter().map(Warning::StartOutsideBounds).collect()
@@ -225,7 +231,9 @@ impl Problem {
 
     /// Check the gradients of `e` (an evaluation with gradients) against central
     /// differences of step [`GRADIENT_CHECK_STEP`] along the variable that the
-    /// efficiency's gradient is largest in (two plain simulations; not a `sin_cos`
+    /// efficiency's gradient is largest in, in the optimizer's scaled variables
+    /// ([`Problem::scale`]: so a degree and a chord compare by their bounds; two plain
+    /// simulations; not a `sin_cos`
     /// part near zero amplitude, where the amplitude is held at its floor; none at
     /// all where every variable is such a part):
     /// [`Warning::RoughGradient`] for the function that disagrees most, where the two
@@ -241,7 +249,7 @@ impl Problem {
         let Some(k) = (0..de.len())
             .filter(|&k| de[k].is_finite())
             .filter(smooth)
-            .max_by(|&a, &b| de[a].abs().total_cmp(&de[b].abs()))
+            .max_by(|&a, &b| (de[a] * self.scale(a)).abs().total_cmp(&(de[b] * self.scale(b)).abs()))
         else {
             return Ok(None);
         };

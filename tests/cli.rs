@@ -320,10 +320,21 @@ fn study_warm_starts_rows_from_an_earlier_study() {
     // The start is the optimum's amplitude, back from its sine and cosine parts.
     assert!((first - amplitude).abs() < 1e-9 * amplitude, "row 2 started at {first}, the optimum is {amplitude}");
     let md = std::fs::read_to_string(root.join("fine/table.md")).expect("table.md");
+    let file = root.join("coarse").join("row2").join("optimum.toml");
+    assert!(md.contains(&format!("Row 2 started from the optimum in {}.", file.display())), "{md}");
+    // An optimum of the other table (here k = 0.75 for Table 2's k = 0.1) starts the
+    // row with a warning naming both (the row then fails: that twist at k = 0.1 takes
+    // in power, a negative mean C_P).
+    let o =
+        flapwing(&["study", "table2", "--rows", "2", "--max-iter", "1", "--warm-start", "coarse", "--out", "t2"], root);
+    let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
-        md.contains(&format!("Row 2 started from the optimum in {}", Path::new("coarse/row2/optimum.toml").display())),
-        "{md}"
+        stderr.contains("row 2: warning: the warm start") && stderr.contains("is at k = 0.75, the row at k = 0.1"),
+        "{stderr}"
     );
+    let o = flapwing(&["study", "table3", "--rows", "1", "--warm-start", "nowhere", "--out", "none"], root);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--warm-start nowhere: does not exist"));
     // Row 4 has no optimum in `coarse`: refused, nothing written.
     let o = flapwing(&["study", "table3", "--rows", "1,4", "--warm-start", "coarse", "--out", "none"], root);
     assert_eq!(o.status.code(), Some(1));

@@ -318,8 +318,11 @@ fn a_start_outside_the_bounds_is_clamped_and_named() {
     assert_eq!(other.out_of_bounds(&raw), ["twist1.amplitude_deg = 50 is above its bound 45"]);
     // An optimum's amplitude may lie above its bound by what SLSQP's constraint
     // tolerance lets through (a²/45² − 1 ≤ 1e-6): Table 3 row 4's optimum at the
-    // paper's resolution wrote 45.000000000210974, not reported; 45.0001 is.
-    for (amplitude, reported) in [("45.000000000210974", false), ("45.0001", true)] {
+    // paper's resolution wrote 45.000000000210974, not reported; 45.0001 is, and the
+    // limit is half that tolerance, relative (45 (1 + 4e-7) not reported, 45 (1 + 6e-7) reported).
+    for (amplitude, reported) in
+        [("45.000000000210974", false), ("45.000018", false), ("45.000027", true), ("45.0001", true)]
+    {
         let written = Problem::new(shipped(
             "table3-row2.toml",
             &[

@@ -74,7 +74,7 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
         }
     }
     let warm = match &warm_start {
-        Some(from) => warm_starts(from, &rows)?,
+        Some(from) => warm_starts(from, t, &rows, &set)?,
         None => Vec::new(),
     };
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
@@ -109,21 +109,50 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
 }
 
 /// The optimum each of `rows` (but row 1, which is not optimized) starts from: the
-/// earlier study's `from/rowN/optimum.toml`, each read and checked before anything runs.
-fn warm_starts(from: &Path, rows: &[usize]) -> Result<Vec<(usize, PathBuf, Case)>> {
+/// earlier study's `from/rowN/optimum.toml` (its path made absolute for `table.md`),
+/// each read before anything runs. A folder that is not one, or that lacks a row's
+/// optimum, is refused; an optimum at another reduced frequency than the row's case
+/// (an earlier study of the other table?), or one its `summary.json` marks
+/// interrupted or infeasible, starts the row with a warning.
+fn warm_starts(from: &Path, t: u8, rows: &[usize], set: &[String]) -> Result<Vec<(usize, PathBuf, Case)>> {
+    if !from.is_dir() {
+        bail!(
+            "--warm-start {}: {} (the folder of an earlier study, e.g. runs/table{t}-study-001)",
+            from.display(),
+            if from.exists() { "not a folder" } else { "does not exist" }
+        );
+    }
     let mut warm = Vec::new();
     for &r in rows.iter().filter(|&&r| r != 1) {
-        let file = from.join(format!("row{r}")).join("optimum.toml");
-        if !file.is_file() {
+        let row = from.join(format!("row{r}"));
+        let file = row.join("optimum.toml");
+        if !file.exists() {
             bail!(
-                "--warm-start {}: {} does not exist (the folder of an earlier study with row {r}, e.g. runs/table3-study-001)",
+                "--warm-start {}: {} does not exist (the folder of an earlier study with row {r}, e.g. runs/table{t}-study-001)",
                 from.display(),
                 file.display()
             );
         }
         let case = Case::load(&file, &[]).with_context(|| format!("--warm-start {}", from.display()))?;
-        case.resolve().with_context(|| format!("--warm-start {}", file.display()))?;
-        warm.push((r, file, case));
+        if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
+            let own = Case::from_toml_str(text, &format!("assets/cases/table{t}-row{r}.toml"), set)?;
+            let (k, own) = (case.flight.reduced_frequency, own.flight.reduced_frequency);
+            if k != own {
+                tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", file.display());
+            }
+        }
+        if let Some(summary) = std::fs::read_to_string(row.join("summary.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        {
+            if summary["status"] == "interrupted" {
+                tell!("row {r}: warning: the warm start {} is an interrupted run's best design so far", file.display());
+            }
+            if summary["feasible"] == false {
+                tell!("row {r}: warning: the warm start {} is infeasible (its least-violating design)", file.display());
+            }
+        }
+        warm.push((r, std::path::absolute(&file).unwrap_or(file), case));
     }
     Ok(warm)
 }

@@ -231,11 +231,10 @@ impl Problem {
 
     /// Check the gradients of `e` (an evaluation with gradients) against central
     /// differences of step [`GRADIENT_CHECK_STEP`] along the variable that the
-    /// efficiency's gradient is largest in, in the optimizer's scaled variables
-    /// ([`Problem::scale`]: so a degree and a chord compare by their bounds; two plain
-    /// simulations; not a `sin_cos`
-    /// part near zero amplitude, where the amplitude is held at its floor; none at
-    /// all where every variable is such a part):
+    /// efficiency's gradient is largest in, each derivative times the variable's
+    /// [`Problem::scale`] as the optimizer sees it (two plain simulations; not a
+    /// `sin_cos` part near zero amplitude, where the amplitude is held at its floor;
+    /// none at all where every variable is such a part):
     /// [`Warning::RoughGradient`] for the function that disagrees most, where the two
     /// differ by more than [`GRADIENT_CHECK_TOLERANCE`] of the larger (derivatives
     /// below 1e-5 of the function's value per case unit are not compared: there the

@@ -322,6 +322,11 @@ fn study_warm_starts_rows_from_an_earlier_study() {
     let md = std::fs::read_to_string(root.join("fine/table.md")).expect("table.md");
     let file = root.join("coarse").join("row2").join("optimum.toml");
     assert!(md.contains(&format!("Row 2 started from the optimum in {}.", file.display())), "{md}");
+    let csv = std::fs::read_to_string(root.join("fine/table.csv")).expect("table.csv");
+    let mut r = csv::Reader::from_reader(csv.as_bytes());
+    let col = r.headers().expect("header").iter().position(|h| h == "warm_start").expect("warm_start column");
+    let starts: Vec<String> = r.records().map(|rec| rec.expect("record")[col].to_string()).collect();
+    assert_eq!(starts, ["".to_string(), file.display().to_string()], "row 1 none, row 2 the file");
     // An optimum of the other table (here k = 0.75 for Table 2's k = 0.1) starts the
     // row with a warning naming both (the row then fails: that twist at k = 0.1 takes
     // in power, a negative mean C_P).

@@ -408,6 +408,7 @@ fn write_table(
         "seconds",
         "title",
         "error",
+        "warm_start",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
@@ -434,6 +435,7 @@ fn write_table(
             format!("{:.1}", r.seconds),
             r.title.clone(),
             r.error.clone().unwrap_or_default(),
+            warm.iter().find(|(w, _, _)| *w == r.row).map_or(String::new(), |(_, file, _)| file.display().to_string()),
         ])?;
         md.push_str(&format!(
             "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",

@@ -62,21 +62,29 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
             k + 1
         );
     }
+    let warm = match &warm_start {
+        Some(from) => warm_starts(from, t, &rows)?,
+        None => Vec::new(),
+    };
     // `--set` is checked on every row's case, and each row's run against the resource
     // budget (a row's optimization carries its variables' tangents), before anything
-    // is written.
+    // is written; a warm start at another reduced frequency than its row's case (an
+    // earlier study of the other table?) starts the row with a warning.
     for &r in &rows {
         if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
             let path = PathBuf::from(format!("assets/cases/table{t}-row{r}.toml"));
-            let params = Case::from_toml_str(text, &path.display().to_string(), &set)?.resolve()?;
+            let case = Case::from_toml_str(text, &path.display().to_string(), &set)?;
+            if let Some(w) = warm_for(&warm, r) {
+                let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
+                if k != own {
+                    tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", w.file.display());
+                }
+            }
+            let params = case.resolve()?;
             let directions = if r == 1 { 0 } else { flapwing::core::sensitivity::design_variables(&params).len() };
             super::within_budget(&path, &params, directions, budget)?;
         }
     }
-    let warm = match &warm_start {
-        Some(from) => warm_starts(from, t, &rows, &set)?,
-        None => Vec::new(),
-    };
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
     interrupt::polled();
     let done = study(t, max_iter, &rows, &set, &warm, run.path(), run.target());
@@ -108,13 +116,26 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
     Ok(())
 }
 
+/// An optimized row's start from an earlier study's optimum (`study --warm-start`).
+pub struct WarmStart {
+    /// The row, 2–6.
+    row: usize,
+    /// The optimum's file, absolute (as `table.md` and `table.csv` name it).
+    file: PathBuf,
+    /// Its case.
+    case: Case,
+}
+
+/// Row `r`'s warm start, if it has one.
+fn warm_for(warm: &[WarmStart], r: usize) -> Option<&WarmStart> {
+    warm.iter().find(|w| w.row == r)
+}
+
 /// The optimum each of `rows` (but row 1, which is not optimized) starts from: the
-/// earlier study's `from/rowN/optimum.toml` (its path made absolute for `table.md`),
-/// each read before anything runs. A folder that is not one, or that lacks a row's
-/// optimum, is refused; an optimum at another reduced frequency than the row's case
-/// (an earlier study of the other table?), or one its `summary.json` marks
-/// interrupted or infeasible, starts the row with a warning.
-fn warm_starts(from: &Path, t: u8, rows: &[usize], set: &[String]) -> Result<Vec<(usize, PathBuf, Case)>> {
+/// earlier study's `from/rowN/optimum.toml`, each read before anything runs. A folder
+/// that is not one, or that lacks a row's optimum, is refused; an optimum its
+/// `summary.json` marks interrupted or infeasible starts the row with a warning.
+fn warm_starts(from: &Path, t: u8, rows: &[usize]) -> Result<Vec<WarmStart>> {
     if !from.is_dir() {
         bail!(
             "--warm-start {}: {} (the folder of an earlier study, e.g. runs/table{t}-study-001)",
@@ -134,13 +155,6 @@ fn warm_starts(from: &Path, t: u8, rows: &[usize], set: &[String]) -> Result<Vec
             );
         }
         let case = Case::load(&file, &[]).with_context(|| format!("--warm-start {}", from.display()))?;
-        if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
-            let own = Case::from_toml_str(text, &format!("assets/cases/table{t}-row{r}.toml"), set)?;
-            let (k, own) = (case.flight.reduced_frequency, own.flight.reduced_frequency);
-            if k != own {
-                tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", file.display());
-            }
-        }
         if let Some(summary) = std::fs::read_to_string(row.join("summary.json"))
             .ok()
             .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
@@ -152,7 +166,7 @@ fn warm_starts(from: &Path, t: u8, rows: &[usize], set: &[String]) -> Result<Vec
                 tell!("row {r}: warning: the warm start {} is infeasible (its least-violating design)", file.display());
             }
         }
-        warm.push((r, std::path::absolute(&file).unwrap_or(file), case));
+        warm.push(WarmStart { row: r, file: std::path::absolute(&file).unwrap_or(file), case });
     }
     Ok(warm)
 }
@@ -207,7 +221,7 @@ pub struct StudyRow {
 /// from its case with the schedules of the earlier optima carried in (the latest
 /// optimum of each mode; sinusoids sampled into spline knots). Writes
 /// `dir/rowN/…`, then `dir/table.csv` and `dir/table.md` (`dir` is the folder that
-/// will be `target`). A row with an entry in `warm` (row, its file, its case) starts
+/// will be `target`). A row with an entry in `warm` starts
 /// from that optimum's variables instead (the case's, with the earlier optima carried
 /// in, keeps the rest). An interrupt ends the row it is in (its best design so far
 /// kept) and the study with it.
@@ -216,7 +230,7 @@ pub fn study(
     max_iter: u32,
     rows: &[usize],
     set: &[String],
-    warm: &[(usize, PathBuf, Case)],
+    warm: &[WarmStart],
     dir: &Path,
     target: &Path,
 ) -> Result<Vec<StudyRow>> {
@@ -249,9 +263,9 @@ pub fn study(
             for o in &optima {
                 carry_schedules(o, &mut case);
             }
-            let warm = warm.iter().find(|(w, _, _)| *w == r);
+            let warm = warm_for(warm, r);
             match warm {
-                Some((_, file, _)) => tell!("{} from {}: {}", path.display(), file.display(), title),
+                Some(w) => tell!("{} from {}: {}", path.display(), w.file.display(), title),
                 None => tell!("{}: {}", path.display(), title),
             }
             std::fs::create_dir_all(&row_dir)
@@ -260,7 +274,7 @@ pub fn study(
                     optimize_case(
                         &path,
                         &case,
-                        warm.map(|(_, _, c)| c),
+                        warm.map(|w| &w.case),
                         max_iter,
                         Starts::default(),
                         &row_dir,
@@ -384,7 +398,7 @@ fn write_table(
     table: u8,
     rows: &[StudyRow],
     set: &[String],
-    warm: &[(usize, PathBuf, Case)],
+    warm: &[WarmStart],
     dir: &Path,
     target: &Path,
 ) -> Result<()> {
@@ -435,7 +449,7 @@ fn write_table(
             format!("{:.1}", r.seconds),
             r.title.clone(),
             r.error.clone().unwrap_or_default(),
-            warm.iter().find(|(w, _, _)| *w == r.row).map_or(String::new(), |(_, file, _)| file.display().to_string()),
+            warm_for(warm, r.row).map_or(String::new(), |w| w.file.display().to_string()),
         ])?;
         md.push_str(&format!(
             "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",
@@ -465,8 +479,8 @@ fn write_table(
     if !set.is_empty() {
         md.push_str(&format!("\nEvery row's case with `--set {}`.\n", set.join(" --set ")));
     }
-    for (r, file, _) in warm.iter().filter(|(r, _, _)| rows.iter().any(|d| d.row == *r)) {
-        md.push_str(&format!("\nRow {r} started from the optimum in {}.\n", file.display()));
+    for (r, w) in rows.iter().filter_map(|d| Some((d.row, warm_for(warm, d.row)?))) {
+        md.push_str(&format!("\nRow {r} started from the optimum in {}.\n", w.file.display()));
     }
     for r in rows {
         if let Some(e) = &r.error {

@@ -24,6 +24,10 @@ pub const FILES: &str = ".flapwing-files";
 /// that makes a commit and an interrupt exclude each other.
 static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// Names claimed by runs not yet committed (`base/<name>-NNN`, empty until the commit),
+/// removed on an interrupt as their private folders are.
+static CLAIMED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
 /// Unique suffixes within this process (the process id makes them unique across).
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
@@ -130,7 +134,10 @@ impl RunDir {
         let stem = case.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
         let target = claim(base, &format!("{stem}{suffix}"))?;
         match private_beside(&target) {
-            Ok(tmp) => Ok(Self { target, tmp, force: false, claimed: true, committed: false }),
+            Ok(tmp) => {
+                CLAIMED.lock().unwrap_or_else(|e| e.into_inner()).push(target.clone());
+                Ok(Self { target, tmp, force: false, claimed: true, committed: false })
+            }
             Err(e) => {
                 let _ = std::fs::remove_dir(&target);
                 Err(e)
@@ -172,6 +179,7 @@ impl RunDir {
         self.committed = result.is_ok() || matches!(result, Err(RunDirError::Raced { .. }));
         drop(live);
         unregister(&self.tmp);
+        unclaim(&self.target);
         result.map(|()| self.target.clone())
     }
 
@@ -238,6 +246,7 @@ impl Drop for RunDir {
             let _ = std::fs::remove_dir_all(&self.tmp);
             if self.claimed {
                 let _ = std::fs::remove_dir(&self.target);
+                unclaim(&self.target);
             }
             unregister(&self.tmp);
         }
@@ -442,12 +451,21 @@ fn unregister(tmp: &Path) {
     LIVE.lock().unwrap_or_else(|e| e.into_inner()).retain(|p| p != tmp);
 }
 
-/// Remove every run's private folder not yet committed, then hold the lock forever so
-/// that no commit can start: the interrupt handler calls this, then exits.
+fn unclaim(target: &Path) {
+    CLAIMED.lock().unwrap_or_else(|e| e.into_inner()).retain(|p| p != target);
+}
+
+/// Remove every run's private folder not yet committed and the names claimed for them
+/// (while empty), then hold the lock forever so that no commit can start: the interrupt
+/// handler calls this, then exits.
 pub fn abandon_all() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     let mut live = LIVE.lock().unwrap_or_else(|e| e.into_inner());
     for tmp in live.drain(..) {
         let _ = std::fs::remove_dir_all(&tmp);
+    }
+    // Only while empty: a claimed name holds a run once its commit has renamed it in.
+    for claimed in CLAIMED.lock().unwrap_or_else(|e| e.into_inner()).drain(..) {
+        let _ = std::fs::remove_dir(&claimed);
     }
     live
 }

@@ -136,6 +136,15 @@ mod with_gui {
                  (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
                 path.display()
             );
+            if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
+                // Mesa's Vulkan device-select layer probes for a Wayland display while
+                // the adapters are listed, and libwayland reports the missing runtime
+                // folder on stderr itself.
+                tell!(
+                    "note: Mesa's Vulkan layer may print \"XDG_RUNTIME_DIR is invalid or not set\" below: \
+                     harmless here (NODEVICE_SELECT=1 silences it)."
+                );
+            }
             let args = RenderArgs {
                 case: path,
                 set: args.set,

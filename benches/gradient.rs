@@ -198,26 +198,27 @@ fn optimize_row(b: divan::Bencher, r: usize) {
         .bench_local(|| divan::black_box(optimize(&problem, &problem.start(), 60, &mut |_| {}).history.len()));
 }
 
-/// Table 3 row 6 refined to 12 x 20 panels and 80 steps a period: one simulation
-/// (`auto`: the far-field tree once the wake is large) and the 28-variable gradient by
-/// the direct method (`auto` keeps the tangent run on direct sums), the ratio of
-/// issue #17's target.
-fn fine_row6() -> Params<f64> {
-    let sets = ["mesh.chordwise=12", "mesh.spanwise=20", "time.steps_per_period=80"].map(String::from);
+/// Table 3 row 6 refined to 12 x 20 panels and 80 steps a period: one simulation with
+/// `auto` (the default: mixed precision in the large sums) and with exact direct sums,
+/// and the 28-variable gradient by the direct method (whose tangent run takes exact
+/// direct sums under `auto`), the ratio of issue #17's target.
+fn fine_row6(method: &str) -> Params<f64> {
+    let mut sets = ["mesh.chordwise=12", "mesh.spanwise=20", "time.steps_per_period=80"].map(String::from).to_vec();
+    sets.push(format!("biot_savart.method=\"{method}\""));
     Case::from_toml_str(include_str!("../assets/cases/table3-row6.toml"), "table3-row6.toml", &sets)
         .expect("shipped case is valid")
         .resolve()
         .expect("resolves")
 }
 
-#[divan::bench(sample_count = 3)]
-fn fine_simulation(b: divan::Bencher) {
-    let p = fine_row6();
+#[divan::bench(args = ["auto", "direct"], sample_count = 3)]
+fn fine_simulation(b: divan::Bencher, method: &str) {
+    let p = fine_row6(method);
     b.bench_local(|| divan::black_box(Simulation::new(p.clone()).run().expect("runs")));
 }
 
 #[divan::bench(sample_count = 2)]
 fn fine_direct_gradient_row6(b: divan::Bencher) {
-    let p = fine_row6();
+    let p = fine_row6("auto");
     b.bench_local(|| divan::black_box(gradients(&p, Method::Direct).expect("runs")));
 }

@@ -64,7 +64,8 @@ fn one_step_at_50(b: divan::Bencher) {
 }
 
 /// The whole paper case (k = 0.75, free wake, mirror images) at 50..400 steps, with
-/// the default `biot_savart.method = "auto"` (direct sums up to about 200 steps).
+/// the default `biot_savart.method = "auto"` (exact direct sums at 50 steps, mixed
+/// precision in the larger sums of the longer runs).
 #[divan::bench(args = [50, 100, 200, 400], sample_count = 5)]
 fn paper_case_steps(b: divan::Bencher, steps: usize) {
     let p = paper_case(steps);
@@ -75,7 +76,7 @@ fn paper_case_steps(b: divan::Bencher, steps: usize) {
 }
 
 /// The paper case at 200 and 400 steps with direct sums only (`"direct"`): beside
-/// `paper_case_steps`, the tree's share of the long runs.
+/// `paper_case_steps`, what `auto`'s mixed precision and tree save in the long runs.
 #[divan::bench(args = [200, 400], sample_count = 3)]
 fn paper_case_steps_direct(b: divan::Bencher, steps: usize) {
     let p = paper_case_with(steps, "direct");
@@ -87,8 +88,8 @@ fn paper_case_steps_direct(b: divan::Bencher, steps: usize) {
 
 /// The paper case at k = 0.75 refined to 12 x 20 panels and 80 steps a period (1.25
 /// periods, 100 steps, 2000 wake panels at the end), free wake: direct sums, `auto`
-/// (the default) and the tree for every wake sum.
-#[divan::bench(args = ["direct", "auto", "tree"], sample_count = 5)]
+/// (the default), the tree for every wake sum and mixed precision for every wake sum.
+#[divan::bench(args = ["direct", "auto", "tree", "mixed"], sample_count = 5)]
 fn fine_12x20_80(b: divan::Bencher, method: &str) {
     let text = include_str!("../assets/cases/paper-k0.75.toml");
     let sets = ["mesh.chordwise=12", "mesh.spanwise=20", "time.steps_per_period=80"].map(String::from);
@@ -130,9 +131,9 @@ fn influence_matrix_12x20(b: divan::Bencher, how: &str) {
 /// mirror image (8,240 segments) at its own 2,121 corners, 1.7e7 pairs, by the `f64`
 /// production kernel (each point's distance to each segment end once) against the
 /// per-segment kernel of the dual numbers (two distances a segment): the same bits.
-#[divan::bench(args = ["production", "per_segment"], sample_count = 10)]
+#[divan::bench(args = ["production", "per_segment", "mixed"], sample_count = 10)]
 fn lattice_roll_up_sum(b: divan::Bencher, kernel: &str) {
-    use flapwing::core::biot_savart::{add_induced_sets, add_induced_sets_generic};
+    use flapwing::core::biot_savart::{add_induced_sets, add_induced_sets_generic, add_induced_sets_mixed};
     let (rows, cols) = (101, 21);
     let mut corners = Vec::new();
     for r in 0..rows {
@@ -159,6 +160,8 @@ fn lattice_roll_up_sum(b: divan::Bencher, kernel: &str) {
         out.zeroed(pts.len());
         if kernel == "per_segment" {
             add_induced_sets_generic(&[&span, &chord], &pts, 1e-6, &mut out);
+        } else if kernel == "mixed" {
+            add_induced_sets_mixed(&[&span, &chord], &pts, 1e-6, &mut out);
         } else {
             add_induced_sets(&[&span, &chord], &pts, 1e-6, &mut out);
         }

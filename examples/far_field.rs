@@ -1,20 +1,23 @@
-//! The far-field tree against direct sums (docs/performance.md, "Far-field wake"):
+//! The far-field tree and mixed precision against direct sums (docs/performance.md, "Far-field wake"):
 //!
 //! 1. accuracy: the cycle means of the 12 x 20 panel, 80 steps a period cases at
 //!    k = 0.1 and k = 0.75 with the tree at opening ratios θ = 0.2 … 0.7, against the
-//!    direct sums' (relative error, the largest of C_L, C_T, C_P and η);
+//!    direct sums' (relative error, the largest of C_L, C_T, C_P and η), and with
+//!    mixed precision for every wake sum and with `auto`;
 //! 2. growth: one roll-up-sized sum (every wake corner under every wake segment and
 //!    its mirror image) on a synthetic wake of 20 panels across and 50 … 5000 rows
 //!    (1e3 … 1e5 panels, the 12 x 20 / 80 wake's spacing and a flapping wave), timed
-//!    direct (up to 3e4 panels) and by the tree at the default θ, with the tree's
-//!    largest velocity error against the direct sum.
+//!    direct and in mixed precision (up to 3e4 panels) and by the tree at the default
+//!    θ, with the largest velocity errors against the direct sum.
 //!
 //! Prints both as Markdown tables and draws `far-field-accuracy.png` and
 //! `far-field-growth.png` into the folder given as the argument (default: `.`). Run
 //! with `cargo run --release --example far_field -- docs`.
 
 use flapwing::case::Case;
-use flapwing::core::biot_savart::{DEFAULT_THETA, Points, Segments, Velocities, add_induced, add_induced_tree};
+use flapwing::core::biot_savart::{
+    DEFAULT_THETA, Points, Segments, Velocities, add_induced, add_induced_sets_mixed, add_induced_tree,
+};
 use flapwing::core::lattice::push_lattice_segments;
 use flapwing::core::solver::Simulation;
 use flapwing::core::vec3::Vec3;
@@ -88,12 +91,19 @@ fn main() -> anyhow::Result<()> {
             println!("| {name} | {theta} | {:.6} | {:.6} | {:.6} | {:.6} | {e:.2e} |", m[0], m[1], m[2], m[3]);
             points.push((theta, e.log10()));
         }
+        for method in ["mixed", "auto"] {
+            let m = means(name, &[format!("biot_savart.method=\"{method}\"")])?;
+            let e = (0..4).map(|k| ((m[k] - direct[k]) / direct[k]).abs()).fold(0.0, f64::max);
+            println!("| {name} | {method} | {:.6} | {:.6} | {:.6} | {:.6} | {e:.2e} |", m[0], m[1], m[2], m[3]);
+        }
         accuracy.push(Series::line_with_dots(name.trim_end_matches(".toml"), points));
     }
     println!();
-    println!("| wake panels | segments | direct (s) | tree (s) | direct / tree | tree's largest error |");
-    println!("|---|---|---|---|---|---|");
-    let (mut direct_pts, mut tree_pts) = (Vec::new(), Vec::new());
+    println!(
+        "| wake panels | segments | direct (s) | mixed (s) | tree (s) | direct / mixed | direct / tree | mixed's largest error | tree's largest error |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let (mut direct_pts, mut mixed_pts, mut tree_pts) = (Vec::new(), Vec::new(), Vec::new());
     for rows in [50, 100, 200, 500, 1000, 1500, 2000, 5000] {
         let (segs, pts) = wake(rows);
         let panels = rows * 20;
@@ -108,20 +118,25 @@ fn main() -> anyhow::Result<()> {
                 out.zeroed(pts.len());
                 add_induced(&segs, &pts, 2.5e-3, out);
             });
-            let (mut e, mut m) = (0.0_f64, 0.0_f64);
-            for i in 0..pts.len() {
-                e = e.max((direct.get(i) - tree.get(i)).norm());
-                m = m.max(direct.get(i).norm());
-            }
+            let (t_mixed, mixed) = time(reps, |out| {
+                out.zeroed(pts.len());
+                add_induced_sets_mixed(&[&segs], &pts, 2.5e-3, out);
+            });
+            let m = (0..pts.len()).map(|i| direct.get(i).norm()).fold(0.0, f64::max);
+            let error =
+                |v: &Velocities<f64>| (0..pts.len()).map(|i| (direct.get(i) - v.get(i)).norm()).fold(0.0, f64::max) / m;
             direct_pts.push(((panels as f64).log10(), t_direct.log10()));
+            mixed_pts.push(((panels as f64).log10(), t_mixed.log10()));
             println!(
-                "| {panels} | {} | {t_direct:.4} | {t_tree:.4} | {:.1}x | {:.1e} |",
+                "| {panels} | {} | {t_direct:.4} | {t_mixed:.4} | {t_tree:.4} | {:.1}x | {:.1}x | {:.1e} | {:.1e} |",
                 segs.len(),
+                t_direct / t_mixed,
                 t_direct / t_tree,
-                e / m
+                error(&mixed),
+                error(&tree)
             );
         } else {
-            println!("| {panels} | {} | | {t_tree:.4} | | |", segs.len());
+            println!("| {panels} | {} | | | {t_tree:.4} | | | | |", segs.len());
         }
     }
     figure(
@@ -143,6 +158,7 @@ fn main() -> anyhow::Result<()> {
             y_label: "log10 seconds".into(),
             series: vec![
                 Series::line_with_dots("direct", direct_pts),
+                Series::line_with_dots("mixed precision", mixed_pts),
                 Series::line_with_dots("tree (θ = 0.3)", tree_pts),
             ],
         }],

@@ -550,8 +550,9 @@ fn an_installed_binary_carries_its_cases() {
 }
 
 /// The Biot–Savart kernels' baseline variant (`FLAPWING_SIMD=generic`) and the one
-/// this CPU gets give the same bits: the means of a free-wake run (value kernel) and
-/// a 28-variable gradient (the lattice tangent kernel) alike.
+/// this CPU gets give the same bits: the means of a free-wake run (value kernel), of
+/// one in mixed precision and of a 28-variable gradient (the lattice tangent kernel)
+/// alike.
 #[test]
 fn every_kernel_variant_gives_the_same_bits() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -573,6 +574,10 @@ fn every_kernel_variant_gives_the_same_bits() {
         (run(Some("generic"), &simulate, "s1", "summary.json"), run(None, &simulate, "s2", "summary.json"));
     assert!(generic["efficiency"].as_f64().is_some_and(|e| e > 0.1));
     assert_eq!(generic, best, "the generic and the dispatched value kernels differ");
+    let mixed = [&simulate[..], &["--set", "biot_savart.method=\"mixed\""]].concat();
+    let (generic, best) = (run(Some("generic"), &mixed, "m1", "summary.json"), run(None, &mixed, "m2", "summary.json"));
+    assert!(generic["efficiency"].as_f64().is_some_and(|e| e > 0.1));
+    assert_eq!(generic, best, "the generic and the dispatched mixed-precision kernels differ");
     let short = ["--set", "time.periods=0.5", "--set", "time.average_periods=0.25"];
     let gradient = [&["gradient", "paper-k0.75-spline28"][..], &short].concat();
     let (generic, best) =

@@ -303,3 +303,24 @@ fn tree_gradients_are_exact_derivatives_of_the_approximated_march() {
         assert!(a != b, "the tree was not used");
     }
 }
+
+/// Under `biot_savart.method = "mixed"` the plain simulation runs in mixed precision,
+/// while every gradient method differentiates the exact direct sums: the direct
+/// method's tangents and the dual numbers always, central differences because
+/// `gradients` runs its simulations on direct sums too (differences of
+/// mixed-precision sums would difference their rounding). So each method gives the
+/// same bits as under `"direct"`.
+#[test]
+fn mixed_precision_cases_differentiate_the_direct_sums() {
+    let mixed = shipped("paper-k0.75-twist.toml", &["biot_savart.method=\"mixed\""]);
+    let direct = shipped("paper-k0.75-twist.toml", &["biot_savart.method=\"direct\""]);
+    for method in [Method::Direct, Method::FiniteDifference { step: 1e-5 }] {
+        let (a, b) = (gradients(&mixed, method).expect("mixed"), gradients(&direct, method).expect("direct"));
+        assert_eq!(a.efficiency.value.to_bits(), b.efficiency.value.to_bits(), "{method:?}");
+        assert_eq!(a.cl.gradient, b.cl.gradient, "{method:?}");
+        assert_eq!(a.efficiency.gradient, b.efficiency.gradient, "{method:?}");
+    }
+    // The simulation itself is the mixed-precision one: close to, not equal to, direct.
+    let (m, d) = (run(mixed).0, run(direct).0);
+    assert!(m.cl != d.cl && rel(m.cl, d.cl) < 1e-3, "mixed {} vs direct {}", m.cl, d.cl);
+}

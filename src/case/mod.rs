@@ -432,7 +432,8 @@ pub struct Case {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BiotSavartCase {
-    /// `"auto"` (direct below a size, the tree above), `"direct"` or `"tree"`.
+    /// `"auto"` (direct below a size; above, the tree or mixed precision), `"direct"`,
+    /// `"tree"` or `"mixed"`.
     pub method: crate::core::biot_savart::Method,
     /// The tree's opening ratio θ, between 0 and 1 (smaller: more accurate, slower).
     pub theta: f64,

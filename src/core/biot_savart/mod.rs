@@ -330,11 +330,19 @@ pub trait Induce: Real {
     fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
         add_induced_sets_generic(sets, pts, core2, out);
     }
+    /// The direct sums where `biot_savart.method` allows mixed precision: for `f64`
+    /// [`add_induced_sets_mixed`], for the other scalars their own sums.
+    fn add_induced_sets_mixed(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
+        Self::add_induced_sets(sets, pts, core2, out);
+    }
 }
 
 impl Induce for f64 {
     fn add_induced_sets(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
         add_induced_sets_vertices(sets, pts, core2, out);
+    }
+    fn add_induced_sets_mixed(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
+        add_induced_sets_mixed(sets, pts, core2, out);
     }
 }
 
@@ -602,6 +610,19 @@ fn add_induced_sets_vertices<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, co
             },
         );
     };
+    in_block_chunks(pairs, out, run);
+}
+
+/// Call `run(points, u, v, w)` for the points' velocities in `out`: all at once below
+/// [`SERIAL_PAIRS`] segment–point pairs, else in parallel over about four chunks a
+/// thread, each a whole number of [`VERTEX_BLOCK`]s (so blocks start at the same
+/// points whatever the thread count).
+fn in_block_chunks<T: Send>(
+    pairs: usize,
+    out: &mut Velocities<T>,
+    run: impl Fn(std::ops::Range<usize>, &mut [T], &mut [T], &mut [T]) + Sync,
+) {
+    let n = out.u.len();
     if pairs < SERIAL_PAIRS {
         run(0..n, &mut out.u, &mut out.v, &mut out.w);
         return;
@@ -679,13 +700,15 @@ fn kernel_vertices<T: Real>(
 
 mod lattice;
 mod matrix;
+mod mixed;
 pub use matrix::{influence_matrix, influence_matrix_by_rings};
+pub use mixed::add_induced_sets_mixed;
 mod tangent;
 mod tree;
 pub use tangent::add_induced_tangent;
 pub use tree::{
-    AUTO_PAIRS, AUTO_RETRY, AUTO_WORK, AutoChoice, DEFAULT_THETA, FarField, LEAF_POINTS, LEAF_SEGMENTS, Method,
-    add_induced_tree, induce, induce_at,
+    AUTO_PAIRS, AUTO_RETRY, AUTO_RETRY_MAX, AUTO_WORK, AutoChoice, DEFAULT_THETA, FarField, LEAF_POINTS, LEAF_SEGMENTS,
+    MIXED_PAIRS, Method, add_induced_tree, induce, induce_at,
 };
 
 #[cfg(test)]

@@ -350,15 +350,18 @@ fn influence_matrix_is_the_ring_by_ring_sum_bit_for_bit() {
 /// positions side by side (so two vertex groups), a set of plain segments, images,
 /// points on vertices and on images, point counts around the block size, serial and
 /// parallel work.
-#[test]
-fn vertex_sums_are_the_per_segment_sums_bit_for_bit() {
+/// The sets of the vertex-form tests, moved by `at`: a wing lattice, a wake lattice
+/// split into its attached row and its spanwise and chordwise sets (one vertex group),
+/// a plain segment; and `count` points on the wake's corners, on their images, on the
+/// wing's corners and off them.
+fn vertex_fixture(at: Vec3<f64>, count: usize) -> ([Segments<f64>; 5], Points<f64>) {
     use crate::core::lattice::push_lattice_segments;
     let (rows, cols) = (6, 5);
     let grid = |dz: f64| -> Vec<Vec3<f64>> {
         (0..rows * cols)
             .map(|k| {
                 let (r, j) = ((k / cols) as f64, (k % cols) as f64);
-                v3(0.3 * r, 0.25 * j + 0.01 * r * r, dz + 0.05 * (r * j).sin())
+                at + v3(0.3 * r, 0.25 * j + 0.01 * r * r, dz + 0.05 * (r * j).sin())
             })
             .collect()
     };
@@ -370,19 +373,26 @@ fn vertex_sums_are_the_per_segment_sums_bit_for_bit() {
     let mut other = Segments::new();
     push_lattice_segments(&wing, &gamma, rows, cols, true, Some(&mut other), None);
     let mut plain = Segments::new();
-    plain.push(v3(-1.0, 0.2, 0.1), v3(2.0, 0.3, -0.1), 0.8);
+    plain.push(at + v3(-1.0, 0.2, 0.1), at + v3(2.0, 0.3, -0.1), 0.8);
+    let mut pts = Points::default();
+    for k in 0..count {
+        let x = k as f64;
+        pts.push(match k % 7 {
+            0 => wake[k % wake.len()],
+            1 => wake[k % wake.len()].mirror_y(),
+            2 => wing[k % wing.len()],
+            _ => at + v3(0.013 * x - 0.4, 0.011 * x - 1.2, 0.2 + 0.3 * (0.1 * x).sin()),
+        });
+    }
+    ([other, front, span, chord, plain], pts)
+}
+
+#[test]
+fn vertex_sums_are_the_per_segment_sums_bit_for_bit() {
+    let ([other, front, span, chord, plain], _) = vertex_fixture(Vec3::zero(), 0);
     let sets = [&other, &front, &span, &chord, &plain, &other];
     for count in [1, 31, 32, 33, 500] {
-        let mut pts = Points::default();
-        for k in 0..count {
-            let x = k as f64;
-            pts.push(match k % 7 {
-                0 => wake[k % wake.len()],
-                1 => wake[k % wake.len()].mirror_y(),
-                2 => wing[k % wing.len()],
-                _ => v3(0.013 * x - 0.4, 0.011 * x - 1.2, 0.2 + 0.3 * (0.1 * x).sin()),
-            });
-        }
+        let (_, pts) = vertex_fixture(Vec3::zero(), count);
         for core2 in [0.0, 1e-3] {
             let (mut fast, mut reference) = (Velocities::default(), Velocities::default());
             fast.zeroed(count);
@@ -407,4 +417,37 @@ fn vertex_sums_are_the_per_segment_sums_bit_for_bit() {
         })
         .collect();
     assert_eq!(groups, [1, 3, 0, 1], "the wing's set, the wake's three sets in one group, the plain set, the wing's");
+}
+
+#[test]
+fn mixed_precision_sums_are_the_direct_sums_to_f32_roundoff() {
+    // The vertex-form tests' sets and points, far from the origin so that a rounding
+    // of absolute coordinates to `f32` would show.
+    let far = v3(40.0, -25.0, 13.0);
+    let ([other, front, span, chord, plain], _) = vertex_fixture(far, 0);
+    let sets = [&other, &front, &span, &chord, &plain, &other];
+    for count in [1, 31, 32, 33, 500] {
+        let (_, pts) = vertex_fixture(far, count);
+        for core2 in [0.0, 1e-3] {
+            let (mut mixed, mut exact) = (Velocities::default(), Velocities::default());
+            mixed.zeroed(count);
+            exact.zeroed(count);
+            add_induced_sets_mixed(&sets, &pts, core2, &mut mixed);
+            add_induced_sets(&sets, &pts, core2, &mut exact);
+            let largest = (0..count).map(|i| exact.get(i).norm()).fold(0.0, f64::max);
+            assert!(largest > 0.0, "velocities to compare");
+            let worst = (0..count).map(|i| (mixed.get(i) - exact.get(i)).norm()).fold(0.0, f64::max) / largest;
+            // Each pair's terms carry a few f32 roundings (6e-8 relative each) of
+            // coordinates up to about 2 m from the block's first point, at points down
+            // to 0.04 m beside a 3 m segment; 4.7e-6 at worst when written. Computed
+            // with |r1||r2| + r1·r2 as the exact kernel does, the cancellation beside
+            // the long segment made it 7.6e-5.
+            assert!(worst < 1e-5, "{count} points, core {core2}: off by {worst:e} of the largest, {largest:e}");
+            let mut serial = Velocities::default();
+            serial.zeroed(count);
+            let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+            one.install(|| add_induced_sets_mixed(&sets, &pts, core2, &mut serial));
+            assert!(serial.u == mixed.u && serial.v == mixed.v && serial.w == mixed.w, "one thread or several");
+        }
+    }
 }

@@ -51,15 +51,19 @@ use super::*;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// Direct sums below [`AUTO_PAIRS`] segment–point pairs, the tree above, in plain
-    /// simulations; direct sums in gradient runs and optimizations (see
-    /// [`Induce::TREE_IN_AUTO`]).
+    /// Direct sums below [`AUTO_PAIRS`] segment–point pairs; above, in plain
+    /// simulations, the tree where it pays and mixed precision where it does not;
+    /// direct sums in gradient runs and optimizations (see [`Induce::TREE_IN_AUTO`]).
     #[default]
     Auto,
     /// Every pair exactly (bit for bit the sums of earlier versions).
     Direct,
     /// The tree for every sum over the wake, whatever its size.
     Tree,
+    /// Every pair of every sum over the wake in mixed precision
+    /// ([`add_induced_sets_mixed`]), whatever its size, in plain simulations; direct
+    /// sums in gradient runs and optimizations.
+    Mixed,
 }
 
 /// The far-field approximation's settings.
@@ -81,9 +85,14 @@ impl Default for FarField {
 /// 12 x 20 / 80 cases within the accuracy targets with margin).
 pub const DEFAULT_THETA: f64 = 0.3;
 
-/// Fewest segment–point pairs for which `auto` takes the tree (measured: below it the
-/// tree's build costs more than the pairs it saves).
-pub const AUTO_PAIRS: usize = 4_000_000;
+/// Fewest segment–point pairs for which `auto` tries the tree (measured: below it the
+/// tree's build costs more than the pairs it saves against the mixed-precision sums).
+pub const AUTO_PAIRS: usize = 20_000_000;
+
+/// Fewest segment–point pairs for which `auto` sums in mixed precision where it does
+/// not take the tree (below, exact `f64` sums: every sum of the paper's case, 6 x 10
+/// panels and 50 steps, whose largest, the last roll-up, is about 1.35e6 pairs).
+pub const MIXED_PAIRS: usize = 1_500_000;
 
 /// Segments longer than this many times the median length are summed exactly at
 /// every point, outside the tree.
@@ -91,20 +100,32 @@ pub const LONG: f64 = 4.0;
 
 /// The largest share of the direct sum's pairs that `auto`'s tree may count as its
 /// own work (near pairs plus 4 pairs per expansion evaluated): the tree's near field runs
-/// in small blocks, about half as fast per pair as the direct kernel (measured).
-pub const AUTO_WORK: f64 = 0.25;
+/// in small blocks in `f64`, about half as fast per pair as the exact direct kernel and
+/// a quarter as fast as the mixed-precision one that `auto` otherwise takes (measured).
+pub const AUTO_WORK: f64 = 0.15;
 
 /// Most segments in a source leaf.
 pub const LEAF_SEGMENTS: usize = 32;
 /// Most points in a target leaf.
 pub const LEAF_POINTS: usize = 32;
 
+impl Method {
+    /// The method that gives the same sums as this one's tangents and dual numbers:
+    /// `direct` for `auto` and `mixed` (whose tangents run direct sums), else itself.
+    pub fn for_derivatives(self) -> Self {
+        match self {
+            Method::Auto | Method::Mixed => Method::Direct,
+            m => m,
+        }
+    }
+}
+
 impl FarField {
     /// Whether a sum of `sources` segments at `targets` points in scalar `T` runs on
     /// the tree.
     pub fn uses_tree<T: Induce>(&self, sources: usize, targets: usize) -> bool {
         match self.method {
-            Method::Direct => false,
+            Method::Direct | Method::Mixed => false,
             Method::Tree => sources > LEAF_SEGMENTS && targets > 0,
             Method::Auto => T::TREE_IN_AUTO && sources > LEAF_SEGMENTS && sources.saturating_mul(targets) >= AUTO_PAIRS,
         }
@@ -118,23 +139,30 @@ pub fn induce<T: Induce>(far: &FarField, sets: &[&Segments<T>], pts: &Points<T>,
     induce_at(far, &mut AutoChoice::default(), 0, sets, pts, core2, out);
 }
 
-/// `auto`'s verdict for one sum of a run: whether the tree paid when last tried, and
-/// the step from which to try again.
+/// `auto`'s verdict for one sum of a run: whether the tree paid when last tried, the
+/// step from which to try again, and how many tries in a row it did not pay.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct AutoChoice {
     tree: bool,
     retry: usize,
+    misses: u32,
 }
 
-/// Steps between `auto`'s tries of the tree for a sum it found not to pay (or to
-/// pay): the wake changes little in so many steps, and a try costs a build.
+/// Steps between `auto`'s tries of the tree for a sum it found to pay, and before
+/// the second try of one it found not to: the wake changes little in so many steps,
+/// and a try costs a build. Each further miss in a row doubles the wait, up to
+/// [`AUTO_RETRY_MAX`] (a rolled-up wake stays rolled up).
 pub const AUTO_RETRY: usize = 10;
+/// The longest wait between `auto`'s tries of the tree.
+pub const AUTO_RETRY_MAX: usize = 80;
 
 /// [`induce`] at step `step` of a run, `choice` this sum's verdict so far: under
 /// `auto` (and above [`AUTO_PAIRS`]) the tree is tried, counting its work, when
 /// `step` reaches the choice's retry step, and the verdict kept for [`AUTO_RETRY`]
-/// steps: the tree sums without counting while it pays, the direct sums run while it
-/// does not, so a sum the tree does not help costs a build once in ten steps.
+/// steps (longer after misses in a row, see [`AutoChoice`]): the tree sums without
+/// counting while it pays, the mixed-precision direct sums
+/// ([`add_induced_sets_mixed`]) run while it does not, so a sum the tree does not help
+/// costs a build once in ten to eighty steps.
 #[allow(clippy::too_many_arguments)]
 pub fn induce_at<T: Induce>(
     far: &FarField,
@@ -145,7 +173,12 @@ pub fn induce_at<T: Induce>(
     core2: T,
     out: &mut Velocities<T>,
 ) {
+    if far.method == Method::Mixed {
+        T::add_induced_sets_mixed(sets, pts, core2, out);
+        return;
+    }
     let sources = sets.iter().map(|s| s.len()).sum::<usize>();
+    let pairs = sources.saturating_mul(pts.len());
     if far.uses_tree::<T>(sources, pts.len()) {
         if far.method != Method::Auto || (choice.tree && step < choice.retry) {
             add_induced_tree(sets, pts, core2, far.theta, out);
@@ -156,11 +189,19 @@ pub fn induce_at<T: Induce>(
             // well below the direct sum's (a tangled or stretched wake keeps most
             // pairs near).
             choice.tree = tree_sum(sets, pts, core2, far.theta, Some(AUTO_WORK), out);
-            choice.retry = step + AUTO_RETRY;
+            choice.misses = if choice.tree { 0 } else { choice.misses + 1 };
+            let wait = AUTO_RETRY << choice.misses.saturating_sub(1).min(3);
+            choice.retry = step + wait.min(AUTO_RETRY_MAX);
             if choice.tree {
                 return;
             }
         }
+    }
+    if far.method == Method::Auto && T::TREE_IN_AUTO && pairs >= MIXED_PAIRS {
+        // Too large for exact `f64` sums to be cheap, too small or too tangled for the
+        // tree.
+        T::add_induced_sets_mixed(sets, pts, core2, out);
+        return;
     }
     add_induced_sets(sets, pts, core2, out);
 }
@@ -674,11 +715,12 @@ mod tests {
     }
 
     #[test]
-    fn auto_takes_the_tree_where_it_saves_and_direct_sums_where_it_does_not() {
+    fn auto_takes_the_tree_where_it_saves_and_mixed_or_exact_sums_where_it_does_not() {
         // A smooth sheet of 19200 segments at 6400 points (1.2e8 pairs): the tree
         // counts a fraction of the pairs as its work and sums (close to, not equal to,
         // the direct sum). A tangle of as many segments inside a ball of one segment's
-        // length keeps every pair near: auto sums directly, bit for bit.
+        // length keeps every pair near: auto takes the mixed-precision direct sums, bit
+        // for bit.
         let auto = FarField::default();
         let segs = sheet(150, 16);
         let pts = points(&segs);
@@ -694,10 +736,21 @@ mod tests {
             tangle.push(a, a * -1.0 + Vec3::new(0.01, 0.0, 0.0), 1.0 + (t * 0.1).sin());
         }
         let pts = points(&tangle);
-        let (direct, _) = both(&tangle, &pts, DEFAULT_THETA);
+        let mut mixed = Velocities::default();
+        mixed.zeroed(pts.len());
+        add_induced_sets_mixed(&[&tangle], &pts, 1e-4, &mut mixed);
         let mut out = Velocities::default();
         out.zeroed(pts.len());
         induce(&auto, &[&tangle], &pts, 1e-4, &mut out);
-        assert!(out.u == direct.u && out.v == direct.v && out.w == direct.w, "{:e}", error(&direct, &out));
+        assert!(out.u == mixed.u && out.v == mixed.v && out.w == mixed.w, "{:e}", error(&mixed, &out));
+        // Below `MIXED_PAIRS` auto is the exact direct sum, bit for bit.
+        let few = Points { x: pts.x[..50].to_vec(), y: pts.y[..50].to_vec(), z: pts.z[..50].to_vec() };
+        assert!(few.len() * tangle.len() < MIXED_PAIRS);
+        let (mut exact, mut out) = (Velocities::default(), Velocities::default());
+        exact.zeroed(few.len());
+        out.zeroed(few.len());
+        add_induced(&tangle, &few, 1e-4, &mut exact);
+        induce(&auto, &[&tangle], &few, 1e-4, &mut out);
+        assert!(out.u == exact.u && out.v == exact.v && out.w == exact.w, "{:e}", error(&exact, &out));
     }
 }

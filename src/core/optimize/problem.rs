@@ -111,12 +111,10 @@ impl Problem {
 
     /// Set up from a case and its optimization section.
     pub fn with_settings(mut params: Params<f64>, settings: Settings) -> Result<Self, OptimizeError> {
-        // `auto` keeps the gradient runs on direct sums (see `Induce::TREE_IN_AUTO`), so
-        // the plain simulations do too: every evaluation of one problem is the same
-        // function. `tree` puts both on the tree.
-        if params.biot_savart.method == crate::core::biot_savart::Method::Auto {
-            params.biot_savart.method = crate::core::biot_savart::Method::Direct;
-        }
+        // `auto` and `mixed` keep the gradient runs on direct sums (see
+        // `Induce::TREE_IN_AUTO`), so the plain simulations do too: every evaluation of
+        // one problem is the same function. `tree` puts both on the tree.
+        params.biot_savart.method = params.biot_savart.method.for_derivatives();
         let design = design_variables(&params);
         if design.is_empty() {
             return Err(OptimizeError::NoVariables);

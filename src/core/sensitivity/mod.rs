@@ -248,6 +248,12 @@ pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveErro
 /// whatever the number of variables the case has. Each column is the one
 /// [`gradients`] gives for that variable.
 pub fn gradients_of(p: &Params<f64>, method: Method, vars: Vec<DesignVariable>) -> Result<Gradients, SolveError> {
+    // Under `auto` and `mixed` the tangents and dual numbers run direct sums, so the
+    // simulations differenced and the centre run do too (differences of
+    // mixed-precision sums would difference their rounding).
+    let mut direct = p.clone();
+    direct.biot_savart.method = p.biot_savart.method.for_derivatives();
+    let p = &direct;
     if method == Method::Direct {
         return direct_in_groups(p, vars, MAX_DIRECTIONS);
     }

@@ -79,7 +79,7 @@ fn stroke_descriptions_of_figs_8_and_9() {
 }
 
 /// `biot_savart.method = "auto"` (the default) is the direct sums, bit for bit, on the
-/// paper's case: no sum of its run reaches `AUTO_PAIRS`.
+/// paper's case: no sum of its run reaches `MIXED_PAIRS` (nor the tree's `AUTO_PAIRS`).
 #[test]
 fn auto_is_the_direct_sums_on_the_paper_case() {
     let auto = run(shipped("paper-k0.75.toml", &[])).0;

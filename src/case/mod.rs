@@ -428,7 +428,8 @@ pub struct Case {
     pub view: ViewCase,
 }
 
-/// `[biot_savart]`: direct sums or the far-field tree (docs/case-file.md).
+/// `[biot_savart]`: exact direct sums, mixed precision or the far-field tree
+/// (docs/case-file.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BiotSavartCase {

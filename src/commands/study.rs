@@ -327,7 +327,11 @@ pub fn study(
 
 /// Row 1: the case simulated, its baseline its result.
 fn simulated_row(r: usize, title: &str, paper: f64, path: &Path, case: &Case, started: Instant) -> Result<StudyRow> {
-    let mut sim = Simulation::new(case.resolve()?);
+    // The sums the optimized rows' evaluations take (exact under `auto` and `mixed`),
+    // so that the rows compare like for like.
+    let mut params = case.resolve()?;
+    params.biot_savart.method = params.biot_savart.method.for_derivatives();
+    let mut sim = Simulation::new(params);
     let m = sim.run().with_context(|| format!("{}: simulation failed", path.display()))?;
     Ok(StudyRow {
         row: r,

@@ -3,12 +3,13 @@
 //!
 //! For each block of [`VERTEX_BLOCK`] target points the points and the segment ends
 //! are taken relative to the block's first point in `f64` and only then rounded to
-//! `f32`, so the rounding is relative to the distances that enter the kernel, not to
-//! the coordinates' size. The kernel is [`kernel_vertices`]'s formula (the same core
+//! `f32`, so the rounding is relative to the block's extent and the segments'
+//! distances from it, not to the coordinates' size. The kernel is [`kernel_vertices`]'s formula (the same core
 //! term, each end's distance computed once per point for a vertex group), with the
 //! denominator's `|r1||r2| (|r1||r2| + r1·r2)` written as `|s|²/2`,
-//! `s = |r2| r1 + |r1| r2`: equal in exact arithmetic, without the cancellation of
-//! `|r1||r2| + r1·r2` beside a segment, which `f32` would show. Each run of
+//! `s = |r2| r1 + |r1| r2`: equal in exact arithmetic, and beside a segment's middle
+//! its cancellation is of order `L/h` (segment length over distance) where that of
+//! `|r1||r2| + r1·r2` is of order `(L/h)²`, which `f32` would show. Each run of
 //! [`END_RUN`] segments sums into `f32` accumulators that are then added to the `f64`
 //! velocities, so the rounding of a long sum does not grow with the number of
 //! segments. Twice the vector lanes of `f64` make it about 1.8 times as fast a pair;
@@ -148,7 +149,7 @@ fn run_terms<S: pulp::Simd>(
             let r2 = [o.sub(p[0], o.sp(b0)), o.sub(p[1], o.sp(b1)), o.sub(p[2], o.sp(b2))];
             let (n1, n2) = norms(k, v, r1, r2);
             // |r1||r2| (|r1||r2| + r1·r2) = |s|²/2 with s = |r2| r1 + |r1| r2: the same
-            // denominator without the cancellation of |r1||r2| + r1·r2 beside a segment.
+            // denominator with far less cancellation than |r1||r2| + r1·r2 beside a segment.
             let s = [
                 o.fma(n2, r1[0], o.mul(n1, r2[0])),
                 o.fma(n2, r1[1], o.mul(n1, r2[1])),

@@ -313,6 +313,8 @@ pub fn instruction_set() -> &'static str {
 
 /// Fewest points per rayon task: below this the per-segment loop overhead dominates.
 const MIN_CHUNK: usize = 16;
+// A chunk of whole vertex blocks is never raised to MIN_CHUNK (blocks stay aligned).
+const _: () = assert!(MIN_CHUNK <= VERTEX_BLOCK);
 /// Work (segment–point pairs) below which one thread does it all.
 const SERIAL_PAIRS: usize = 20_000;
 

@@ -51,9 +51,10 @@ use super::*;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// Direct sums below [`AUTO_PAIRS`] segment–point pairs; above, in plain
-    /// simulations, the tree where it pays and mixed precision where it does not;
-    /// direct sums in gradient runs and optimizations (see [`Induce::TREE_IN_AUTO`]).
+    /// Exact direct sums below [`MIXED_PAIRS`] segment–point pairs; above, in plain
+    /// simulations, mixed precision, and from [`AUTO_PAIRS`] the tree where it pays;
+    /// exact direct sums in gradient runs and optimizations (see
+    /// [`Induce::TREE_IN_AUTO`]).
     #[default]
     Auto,
     /// Every pair exactly (bit for bit the sums of earlier versions).
@@ -94,6 +95,17 @@ pub const AUTO_PAIRS: usize = 20_000_000;
 /// panels and 50 steps, whose largest, the last roll-up, is about 1.35e6 pairs).
 pub const MIXED_PAIRS: usize = 1_500_000;
 
+// A sum too large for exact sums reaches the tree's tries, and falls back to mixed
+// precision where the tree does not pay.
+const _: () = assert!(AUTO_PAIRS >= MIXED_PAIRS);
+
+/// Whether this CPU runs the mixed-precision kernel faster than the exact one: not in
+/// the generic code (no AVX2 and FMA, or `FLAPWING_SIMD=generic`), whose vectors are
+/// one lane and whose fused multiply-adds are library calls.
+fn mixed_is_faster() -> bool {
+    instruction_set() != "generic"
+}
+
 /// Segments longer than this many times the median length are summed exactly at
 /// every point, outside the tree.
 pub const LONG: f64 = 4.0;
@@ -133,7 +145,8 @@ impl FarField {
 }
 
 /// Add the velocity that `sets` induce at `pts` into `out`, by the tree or directly as
-/// `far` says ([`add_induced_sets`] for the direct sums). Under `auto` the tree is
+/// `far` says ([`add_induced_sets`] for the exact direct sums,
+/// [`add_induced_sets_mixed`] for mixed precision). Under `auto` the tree is
 /// tried on every call; [`induce_at`] remembers its verdict for a run.
 pub fn induce<T: Induce>(far: &FarField, sets: &[&Segments<T>], pts: &Points<T>, core2: T, out: &mut Velocities<T>) {
     induce_at(far, &mut AutoChoice::default(), 0, sets, pts, core2, out);
@@ -189,15 +202,15 @@ pub fn induce_at<T: Induce>(
             // well below the direct sum's (a tangled or stretched wake keeps most
             // pairs near).
             choice.tree = tree_sum(sets, pts, core2, far.theta, Some(AUTO_WORK), out);
-            choice.misses = if choice.tree { 0 } else { choice.misses + 1 };
-            let wait = AUTO_RETRY << choice.misses.saturating_sub(1).min(3);
+            choice.misses = if choice.tree { 0 } else { choice.misses.saturating_add(1) };
+            let wait = AUTO_RETRY << choice.misses.saturating_sub(1).min(16);
             choice.retry = step + wait.min(AUTO_RETRY_MAX);
             if choice.tree {
                 return;
             }
         }
     }
-    if far.method == Method::Auto && T::TREE_IN_AUTO && pairs >= MIXED_PAIRS {
+    if far.method == Method::Auto && T::TREE_IN_AUTO && pairs >= MIXED_PAIRS && mixed_is_faster() {
         // Too large for exact `f64` sums to be cheap, too small or too tangled for the
         // tree.
         T::add_induced_sets_mixed(sets, pts, core2, out);

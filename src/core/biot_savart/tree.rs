@@ -86,8 +86,9 @@ impl Default for FarField {
 /// 12 x 20 / 80 cases within the accuracy targets with margin).
 pub const DEFAULT_THETA: f64 = 0.3;
 
-/// Fewest segment–point pairs for which `auto` tries the tree (measured: below it the
-/// tree's build costs more than the pairs it saves against the mixed-precision sums).
+/// Fewest segment–point pairs for which `auto` tries the tree: on the real wakes
+/// measured (docs/performance.md, "Mixed precision") the tree did not beat the
+/// mixed-precision sums at these sizes, so below this `auto` does not pay for a try.
 pub const AUTO_PAIRS: usize = 20_000_000;
 
 /// Fewest segment–point pairs for which `auto` sums in mixed precision where it does

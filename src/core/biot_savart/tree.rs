@@ -211,9 +211,10 @@ pub fn induce_at<T: Induce>(
             }
         }
     }
-    if far.method == Method::Auto && T::TREE_IN_AUTO && pairs >= MIXED_PAIRS && mixed_is_faster() {
+    if far.method == Method::Auto && pairs >= MIXED_PAIRS && mixed_is_faster() {
         // Too large for exact `f64` sums to be cheap, too small or too tangled for the
-        // tree.
+        // tree (the tangents and dual numbers have no mixed-precision sums: their hook
+        // runs their own).
         T::add_induced_sets_mixed(sets, pts, core2, out);
         return;
     }

@@ -8,7 +8,7 @@ use crate::core::real::Real;
 /// How the solver factors a matrix of this scalar.
 pub trait Factor: Real {
     /// Dense LU factorisation of a square matrix of this scalar.
-    type Lu: DenseLu<Self>;
+    type Lu: DenseLu<Self> + Send;
     /// Whether this scalar is the direct method's tangent: the solver then solves the
     /// value system once and the tangents through the same factors (Eq 21) instead of
     /// factoring a matrix of this scalar.

@@ -24,8 +24,8 @@ use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
 use super::lattice::{Lattice, full_span, push_lattice_segments};
 use super::loads::{Means, PanelInputs, StepLoads, ks, paper_panel};
-use super::lu::DenseLu;
 use super::lu::Factor;
+use super::lu::{DenseLu, FaerLu};
 use super::modes::{coordinates, morph_into};
 use super::params::{ForceModel, Params, PowerModel};
 use super::vec3::Vec3;
@@ -344,15 +344,30 @@ impl<T: Scalar> Simulation<T> {
         let lat = &self.cur.lattice;
         let n = lat.panels();
         let s = &mut self.scratch;
-        let guard = self.guard2;
+        let (guard, core2) = (self.guard2, self.core2);
         s.pts.assign(&lat.colloc);
-        // Wake influence, streamwise and spanwise parts kept apart (Eq 5 reuses the first).
         let far = &self.params.biot_savart;
-        s.vel_wake_chord.zeroed(n);
-        induce_at(far, &mut s.choices[0], i, &[&s.wake_chord], &s.pts, self.core2, &mut s.vel_wake_chord);
-        s.vel.zeroed(n);
-        induce_at(far, &mut s.choices[1], i, &[&s.wake_span], &s.pts, self.core2, &mut s.vel);
-        add_induced(&s.wake_attached, &s.pts, guard, &mut s.vel);
+        let Scratch { wake_attached, wake_span, wake_chord, pts, vel, vel_wake_chord, matrix, choices, .. } = &mut *s;
+        // Wake influence, streamwise and spanwise parts kept apart (Eq 5 reuses the first).
+        let wake = move || {
+            vel_wake_chord.zeroed(n);
+            induce_at(far, &mut choices[0], i, &[&*wake_chord], pts, core2, vel_wake_chord);
+            vel.zeroed(n);
+            induce_at(far, &mut choices[1], i, &[&*wake_span], pts, core2, vel);
+            add_induced(wake_attached, pts, guard, vel);
+        };
+        // The matrix is factored (serial) while the wake sums run beside it: the same
+        // results, in less time on a second core.
+        let singular = SolveError::Singular { step: i };
+        let lu = if T::DIRECT {
+            Factors::Values(rayon::join(|| value_factors(lat, mirror, guard), wake).0.ok_or(singular)?)
+        } else {
+            let factor = || {
+                influence_matrix(lat, mirror, guard, matrix);
+                T::factor(matrix, n)
+            };
+            Factors::Own(rayon::join(factor, wake).0.ok_or(singular)?)
+        };
         let inv_dt = T::from_f64(1.0 / self.dt_s);
         s.rhs.clear();
         for m in 0..n {
@@ -360,12 +375,9 @@ impl<T: Scalar> Simulation<T> {
             let v_wake = s.vel.get(m) + s.vel_wake_chord.get(m);
             s.rhs.push((v_surface - v_wake).dot(lat.normal[m]));
         }
-        if T::DIRECT {
-            direct_solve(lat, mirror, guard, &s.pts, &mut s.rhs).ok_or(SolveError::Singular { step: i })?;
-        } else {
-            influence_matrix(lat, mirror, guard, &mut s.matrix);
-            let lu = T::factor(&s.matrix, n).ok_or(SolveError::Singular { step: i })?;
-            lu.solve_in_place(&mut s.rhs);
+        match lu {
+            Factors::Own(lu) => lu.solve_in_place(&mut s.rhs),
+            Factors::Values(values) => direct_solve(lat, mirror, guard, &s.pts, &values, &mut s.rhs),
         }
         if s.rhs.iter().any(|g| !g.value().is_finite()) {
             return Err(SolveError::NonFinite { step: i, what: "circulation" });
@@ -497,22 +509,10 @@ impl<T: Scalar> Simulation<T> {
 /// formed as a matrix: it is the tangent of `s_m · u_m`, `u_m` the velocity that the
 /// wing's rings, carrying the solved values Γ as constants, induce at collocation
 /// point `m` (the same segments, images and guard core as `C1`; the kernel's tangent
-/// is the hand-derived one, and the normals' tangents come from the rings'). Returns
-/// `None` on a singular matrix; `rhs` holds Γ on return.
-fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, rhs: &mut [T]) -> Option<()> {
+/// is the hand-derived one, and the normals' tangents come from the rings'). `lu`
+/// is [`value_factors`]'s; `rhs` holds Γ on return.
+fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, lu: &FaerLu, rhs: &mut [T]) {
     let n = lat.panels();
-    let value = |x: &[Vec3<T>]| x.iter().map(|p| Vec3::new(p.x.value(), p.y.value(), p.z.value())).collect();
-    let vlat = Lattice::<f64> {
-        rows: lat.rows,
-        cols: lat.cols,
-        rings: value(&lat.rings),
-        colloc: value(&lat.colloc),
-        normal: value(&lat.normal),
-        chord_dir: Vec::new(),
-    };
-    let mut matrix = Vec::new();
-    influence_matrix(&vlat, mirror, guard.value(), &mut matrix);
-    let lu = f64::factor(&matrix, n)?;
     let mut gamma: Vec<f64> = rhs.iter().map(|b| b.value()).collect();
     lu.solve_in_place(&mut gamma);
     let constants: Vec<T> = gamma.iter().map(|&g| T::from_f64(g)).collect();
@@ -542,7 +542,29 @@ fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Po
         }
         rhs[m] = T::from_parts(gamma[m], &dm);
     }
-    Some(())
+}
+
+/// The factors a step solves Eq 4 with: the matrix's own, or for the direct method's
+/// tangent those of its values ([`direct_solve`]).
+enum Factors<L> {
+    Own(L),
+    Values(FaerLu),
+}
+
+/// The factors of `C1` in values, for [`direct_solve`]; `None` on a singular matrix.
+fn value_factors<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T) -> Option<FaerLu> {
+    let value = |x: &[Vec3<T>]| x.iter().map(|p| Vec3::new(p.x.value(), p.y.value(), p.z.value())).collect();
+    let vlat = Lattice::<f64> {
+        rows: lat.rows,
+        cols: lat.cols,
+        rings: value(&lat.rings),
+        colloc: value(&lat.colloc),
+        normal: value(&lat.normal),
+        chord_dir: Vec::new(),
+    };
+    let mut matrix = Vec::new();
+    influence_matrix(&vlat, mirror, guard.value(), &mut matrix);
+    f64::factor(&matrix, lat.panels())
 }
 
 /// Panel span and chord from body-frame nodes (mean of opposite edges, m).

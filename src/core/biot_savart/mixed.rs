@@ -28,8 +28,9 @@ use super::*;
 
 const B: usize = VERTEX_BLOCK;
 
-/// A thread's scratch for [`block`]: the vertices of a group relative to the block's
-/// origin, each vertex's distance to each point of the block, and a run's segments.
+/// A thread's scratch for [`block`] (kept between sums, [`with_scratch`]): the
+/// vertices of a group relative to the block's origin, each vertex's distance to each
+/// point of the block, and a run's segments.
 #[derive(Default)]
 struct Scratch {
     x: Vec<f32>,
@@ -50,7 +51,11 @@ pub fn add_induced_sets_mixed(sets: &[&Segments<f64>], pts: &Points<f64>, core2:
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>();
     let passes = passes(sets, core2);
     let run = |r: std::ops::Range<usize>, u: &mut [f64], v: &mut [f64], w: &mut [f64]| {
-        arch().dispatch(Blocks { passes: &passes, pts, r, out: [u, v, w], core2 });
+        // The scratch is taken outside the dispatch: a closure inside it would be
+        // compiled without the instruction set's features, its intrinsics not inlined.
+        with_scratch(|scratch: &mut Scratch| {
+            arch().dispatch(Blocks { passes: &passes, pts, r, out: [u, v, w], core2, scratch })
+        });
     };
     in_block_chunks(pairs, out, run);
 }
@@ -63,14 +68,14 @@ struct Blocks<'a, 'p, 'o> {
     r: std::ops::Range<usize>,
     out: [&'o mut [f64]; 3],
     core2: f64,
+    scratch: &'o mut Scratch,
 }
 
 impl pulp::WithSimd for Blocks<'_, '_, '_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) {
-        let Blocks { passes, pts, r, out: [u, v, w], core2 } = self;
-        let mut scratch = Scratch::default();
+        let Blocks { passes, pts, r, out: [u, v, w], core2, scratch } = self;
         let mut i = r.start;
         while i < r.end {
             let e = (i + B).min(r.end);
@@ -81,7 +86,7 @@ impl pulp::WithSimd for Blocks<'_, '_, '_> {
                 [&pts.x[i..e], &pts.y[i..e], &pts.z[i..e]],
                 [&mut u[l.clone()], &mut v[l.clone()], &mut w[l]],
                 core2,
-                &mut scratch,
+                scratch,
             );
             i = e;
         }
@@ -234,10 +239,15 @@ fn block<S: pulp::Simd>(
             }
             Pass::Vertices(g) => {
                 let m = g.x.len();
+                // Grown, never shrunk: every entry used is written first.
                 for buf in [&mut s.x, &mut s.y, &mut s.z] {
-                    buf.resize(m, 0.0);
+                    if buf.len() < m {
+                        buf.resize(m, 0.0);
+                    }
                 }
-                s.norm.resize(m * B, 0.0);
+                if s.norm.len() < m * B {
+                    s.norm.resize(m * B, 0.0);
+                }
                 let mut done = 0;
                 for (segments, known) in g.segments.iter().zip(&g.known) {
                     for (run, &known) in segments.chunks(END_RUN).zip(known) {

@@ -318,6 +318,27 @@ const _: () = assert!(MIN_CHUNK <= VERTEX_BLOCK);
 /// Work (segment–point pairs) below which one thread does it all.
 const SERIAL_PAIRS: usize = 20_000;
 
+/// Run `f` with this thread's scratch of type `S`, kept between calls: the kernels'
+/// per-vertex distance buffers grow to a wake's size once and are then reused, not
+/// allocated and zeroed again for every chunk of every sum (a kernel writes every
+/// entry it reads, so what an earlier sum left there is never seen). A nested call
+/// for the same type gets a fresh one.
+fn with_scratch<S: Default + 'static, R>(f: impl FnOnce(&mut S) -> R) -> R {
+    use std::any::Any;
+    use std::cell::RefCell;
+    thread_local! {
+        static POOL: RefCell<Vec<Box<dyn Any>>> = const { RefCell::new(Vec::new()) };
+    }
+    let taken = POOL.with_borrow_mut(|pool| {
+        let at = pool.iter().position(|b| b.is::<S>())?;
+        pool.swap_remove(at).downcast::<S>().ok()
+    });
+    let mut scratch = taken.unwrap_or_default();
+    let out = f(&mut scratch);
+    POOL.with_borrow_mut(|pool| pool.push(scratch));
+    out
+}
+
 /// How the Biot–Savart sums run for a scalar: in its own arithmetic (the default:
 /// `f64`'s production kernel, the dual numbers' reference), or, for the direct
 /// method's tangent, through the hand-derived kernel ([`add_induced_tangent`]).
@@ -577,40 +598,41 @@ fn add_induced_sets_vertices<T: Real>(sets: &[&Segments<T>], pts: &Points<T>, co
     let pairs = n * sets.iter().map(|s| s.len()).sum::<usize>();
     let passes = passes(sets, core2);
     let run = |r: std::ops::Range<usize>, u: &mut [T], v: &mut [T], w: &mut [T]| {
-        let mut buf = Vec::new();
-        vectorized(
-            #[inline(always)]
-            || {
-                let mut i = r.start;
-                while i < r.end {
-                    let e = (i + VERTEX_BLOCK).min(r.end);
-                    let l = i - r.start..e - r.start;
-                    let p = [&pts.x[i..e], &pts.y[i..e], &pts.z[i..e]];
-                    for pass in &passes {
-                        match pass {
-                            Pass::Plain(segs) => kernel(
-                                segs,
-                                0..segs.len(),
-                                p[0],
-                                p[1],
-                                p[2],
-                                core2,
-                                &mut u[l.clone()],
-                                &mut v[l.clone()],
-                                &mut w[l.clone()],
-                            ),
-                            Pass::Vertices(g) => kernel_vertices(
-                                g,
-                                p,
-                                [&mut u[l.clone()], &mut v[l.clone()], &mut w[l.clone()]],
-                                &mut buf,
-                            ),
+        with_scratch(|buf: &mut Vec<T>| {
+            vectorized(
+                #[inline(always)]
+                || {
+                    let mut i = r.start;
+                    while i < r.end {
+                        let e = (i + VERTEX_BLOCK).min(r.end);
+                        let l = i - r.start..e - r.start;
+                        let p = [&pts.x[i..e], &pts.y[i..e], &pts.z[i..e]];
+                        for pass in &passes {
+                            match pass {
+                                Pass::Plain(segs) => kernel(
+                                    segs,
+                                    0..segs.len(),
+                                    p[0],
+                                    p[1],
+                                    p[2],
+                                    core2,
+                                    &mut u[l.clone()],
+                                    &mut v[l.clone()],
+                                    &mut w[l.clone()],
+                                ),
+                                Pass::Vertices(g) => kernel_vertices(
+                                    g,
+                                    p,
+                                    [&mut u[l.clone()], &mut v[l.clone()], &mut w[l.clone()]],
+                                    buf,
+                                ),
+                            }
                         }
+                        i = e;
                     }
-                    i = e;
-                }
-            },
-        );
+                },
+            )
+        })
     };
     in_block_chunks(pairs, out, run);
 }

@@ -18,7 +18,8 @@
 //! readable through the accessors, so a GUI can draw the run while it is computed.
 
 use super::biot_savart::{
-    AutoChoice, Induce, Points, Segments, Velocities, add_induced, add_induced_sets, induce_at, influence_matrix,
+    AutoChoice, Induce, MIXED_PAIRS, Points, Segments, Velocities, add_induced, add_induced_sets, induce_at,
+    influence_matrix,
 };
 use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
@@ -487,6 +488,12 @@ impl<T: Scalar> Simulation<T> {
         s.vel.zeroed(range.len());
         let all = [&s.wing_span, &s.wing_chord, &s.wake_attached, &s.wake_span, &s.wake_chord];
         induce_at(&self.params.biot_savart, &mut s.choices[2], i, &all, &s.pts, self.core2, &mut s.vel);
+        if s.pts.len() * all.iter().map(|set| set.len()).sum::<usize>() >= MIXED_PAIRS {
+            // The run is past the exact sums' size: its other sums follow (`auto`).
+            for k in [0, 1, 3] {
+                s.choices[k].set_large();
+            }
+        }
         let dt = T::from_f64(self.dt_s);
         let cols = self.wake.cols;
         for (k, c) in self.wake.corners[range.clone()].iter_mut().enumerate() {

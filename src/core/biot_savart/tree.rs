@@ -51,8 +51,9 @@ use super::*;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// Exact direct sums below [`MIXED_PAIRS`] segment–point pairs; above, in plain
-    /// simulations, mixed precision, and from [`AUTO_PAIRS`] the tree where it pays;
+    /// Exact direct sums below [`MIXED_PAIRS`] segment–point pairs (until the run's
+    /// roll-up reaches it); above, in plain simulations, mixed precision, and from
+    /// [`AUTO_PAIRS`] the tree where it pays;
     /// exact direct sums in gradient runs and optimizations (see
     /// [`Induce::TREE_IN_AUTO`]).
     #[default]
@@ -93,7 +94,9 @@ pub const AUTO_PAIRS: usize = 20_000_000;
 
 /// Fewest segment–point pairs for which `auto` sums in mixed precision where it does
 /// not take the tree (below, exact `f64` sums: every sum of the paper's case, 6 x 10
-/// panels and 50 steps, whose largest, the last roll-up, is about 1.35e6 pairs).
+/// panels and 50 steps, whose largest, the last roll-up, is about 1.35e6 pairs). Once a
+/// run's roll-up reaches it, the run's smaller sums at the collocation points follow
+/// ([`AutoChoice::set_large`]).
 pub const MIXED_PAIRS: usize = 1_500_000;
 
 // A sum too large for exact sums reaches the tree's tries, and falls back to mixed
@@ -160,6 +163,17 @@ pub struct AutoChoice {
     tree: bool,
     retry: usize,
     misses: u32,
+    large: bool,
+}
+
+impl AutoChoice {
+    /// From now on, under `auto`, sum in mixed precision (where the tree does not
+    /// take the sum) whatever this sum's size: the run's largest sum, its roll-up, has
+    /// reached [`MIXED_PAIRS`], so its steps are past the exact sums' size, and the
+    /// step's smaller sums (at the collocation points) take the same precision.
+    pub fn set_large(&mut self) {
+        self.large = true;
+    }
 }
 
 /// Steps between `auto`'s tries of the tree for a sum it found to pay, and before
@@ -211,7 +225,7 @@ pub fn induce_at<T: Induce>(
             }
         }
     }
-    if far.method == Method::Auto && pairs >= MIXED_PAIRS && mixed_is_faster() {
+    if far.method == Method::Auto && (pairs >= MIXED_PAIRS || choice.large) && mixed_is_faster() {
         // Too large for exact `f64` sums to be cheap, too small or too tangled for the
         // tree (the tangents and dual numbers have no mixed-precision sums: their hook
         // runs their own).
@@ -727,6 +741,37 @@ mod tests {
         let (near, far) = (err(p), err(p * 2.0));
         assert!(near < (0.079_f64 / p.norm()).powi(3), "{near:e}");
         assert!((6.0..10.0).contains(&(near / far)), "{near:e} {far:e}");
+    }
+
+    #[test]
+    fn a_run_past_the_exact_sums_size_sums_its_small_sums_in_mixed_precision() {
+        // A sum below MIXED_PAIRS: `auto` gives the exact sums, bit for bit, until the
+        // solver marks the sum's choice large (its roll-up reached MIXED_PAIRS), then
+        // the mixed-precision sums, bit for bit (the exact ones on a CPU where mixed
+        // precision is not faster).
+        let segs = sheet(10, 8);
+        let pts = points(&segs);
+        assert!(pts.len() * segs.len() < MIXED_PAIRS);
+        let auto = FarField::default();
+        let sum = |choice: &mut AutoChoice| {
+            let mut out = Velocities::default();
+            out.zeroed(pts.len());
+            induce_at(&auto, choice, 0, &[&segs], &pts, 1e-4, &mut out);
+            out
+        };
+        let (mut exact, mut mixed) = (Velocities::default(), Velocities::default());
+        exact.zeroed(pts.len());
+        mixed.zeroed(pts.len());
+        add_induced(&segs, &pts, 1e-4, &mut exact);
+        add_induced_sets_mixed(&[&segs], &pts, 1e-4, &mut mixed);
+        assert!(exact.u != mixed.u, "the two sums differ in their last bits");
+        let small = sum(&mut AutoChoice::default());
+        assert!(small.u == exact.u && small.v == exact.v && small.w == exact.w);
+        let mut large = AutoChoice::default();
+        large.set_large();
+        let large = sum(&mut large);
+        let want = if mixed_is_faster() { &mixed } else { &exact };
+        assert!(large.u == want.u && large.v == want.v && large.w == want.w);
     }
 
     #[test]

@@ -359,16 +359,15 @@ impl<T: Scalar> Simulation<T> {
         };
         // The matrix is factored (serial) while the wake sums run beside it: the same
         // results, in less time on a second core.
-        let singular = SolveError::Singular { step: i };
-        let lu = if T::DIRECT {
-            Factors::Values(rayon::join(|| value_factors(lat, mirror, guard), wake).0.ok_or(singular)?)
-        } else {
-            let factor = || {
+        let factor = || {
+            if T::DIRECT {
+                value_factors(lat, mirror, guard).map(Factors::Values)
+            } else {
                 influence_matrix(lat, mirror, guard, matrix);
-                T::factor(matrix, n)
-            };
-            Factors::Own(rayon::join(factor, wake).0.ok_or(singular)?)
+                T::factor(matrix, n).map(Factors::Own)
+            }
         };
+        let lu = rayon::join(factor, wake).0.ok_or(SolveError::Singular { step: i })?;
         let inv_dt = T::from_f64(1.0 / self.dt_s);
         s.rhs.clear();
         for m in 0..n {

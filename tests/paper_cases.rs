@@ -86,3 +86,40 @@ fn auto_is_the_direct_sums_on_the_paper_case() {
     let direct = run(shipped("paper-k0.75.toml", &["biot_savart.method=\"direct\""])).0;
     assert_eq!(auto, direct);
 }
+
+/// Under `auto`, a run whose largest sum is estimated (from its sizes) at `MIXED_PAIRS`
+/// or more takes mixed precision for every wake sum from its first step, not from the
+/// step where a sum first reaches that size: the paper's case refined to 12 x 20
+/// panels and 80 steps a period over half a period (40 steps; its last roll-up is
+/// estimated at 3.5e6 pairs, its first steps' sums are a few thousand) gives the
+/// `mixed` run's loads at every step, bit for bit (the direct ones on a CPU where mixed
+/// precision is not faster), and from the first step on they differ from the direct
+/// sums' in their last bits.
+#[test]
+fn auto_takes_one_precision_for_a_whole_large_run() {
+    let refine = [
+        "mesh.chordwise=12",
+        "mesh.spanwise=20",
+        "time.steps_per_period=80",
+        "time.periods=0.5",
+        "time.average_periods=0.25",
+    ];
+    let with = |method: &str| {
+        let key = format!("biot_savart.method=\"{method}\"");
+        let sets: Vec<&str> = refine.iter().copied().chain([key.as_str()]).collect();
+        run(shipped("paper-k0.75.toml", &sets)).1.history().to_vec()
+    };
+    let (auto, mixed, direct) = (with("auto"), with("mixed"), with("direct"));
+    if flapwing::core::biot_savart::instruction_set() == "generic" {
+        assert_eq!(auto, direct);
+        return;
+    }
+    assert_eq!(auto, mixed);
+    assert_eq!(auto.len(), 41);
+    // Step 1's loads see only the wake's attached row (summed exactly in every method);
+    // from the first roll-up on, mixed precision shows. Under a rule by each sum's own
+    // size the first difference would come at the step whose roll-up reaches
+    // `MIXED_PAIRS` (step 25 of 40 here, measured with the rule by size).
+    let first = auto.iter().zip(&direct).position(|(a, d)| a != d);
+    assert!(first.is_some_and(|i| i <= 3), "first step that differs from the direct sums: {first:?}");
+}

@@ -57,6 +57,10 @@ pub struct Estimate {
     pub memory_bytes: f64,
     /// Biot–Savart segment–point evaluations over the whole run.
     pub pairs: f64,
+    /// Segment–point pairs of the run's largest single sum over the wake: the roll-up
+    /// of its last step (free wake), else one of the last step's two sums at the
+    /// collocation points (the wake's spanwise or streamwise segments).
+    pub largest_sum: f64,
 }
 
 impl Estimate {
@@ -83,6 +87,16 @@ impl Estimate {
             (n + 1.0) * 2.0 * (wing * rows + n * rows2)
         };
         let pairs = images * tangent * (matrix + wake_on_wing + rollup);
+        // The last step's sums: the moving nodes against the wing's and the wake's
+        // segments (two a panel), and the collocation points against one of the wake's
+        // two sets (one segment a panel).
+        let last_rollup = if !s.free_wake {
+            0.0
+        } else {
+            let rows = if s.free_rows > 0.0 { s.free_rows.min(steps) } else { steps };
+            rows * (n + 1.0) * 2.0 * (wing + n * steps)
+        };
+        let largest_sum = images * last_rollup.max(wing * n * steps);
         // The matrix and its LU (and the solver's copies of the right-hand side), the
         // wake's nodes and circulations with their tangents, a history row per step.
         let wake_nodes = (n + 1.0) * (steps + 1.0);
@@ -90,7 +104,7 @@ impl Estimate {
             + 32.0 * wake_nodes * tangent * 2.0
             + 80.0 * steps * tangent
             + 32.0e6;
-        Self { wing_panels: wing * images, wake_panels: n * steps * images, memory_bytes, pairs }
+        Self { wing_panels: wing * images, wake_panels: n * steps * images, memory_bytes, pairs, largest_sum }
     }
 
     /// Seconds at `seconds_per_pair` (from [`calibrate`]).
@@ -172,6 +186,18 @@ mod tests {
         assert!(e.memory_bytes.is_infinite() || e.memory_bytes > 1e30);
         assert!(e.pairs.is_infinite());
         assert_eq!(duration(e.seconds(1e-9)), "forever");
+    }
+
+    #[test]
+    fn the_largest_sum_is_the_last_roll_up() {
+        // The paper's case (6 x 10 panels, images, 50 steps): the solver's last roll-up
+        // sums 550 moving nodes (50 free rows of 11) against about 2410 segments, images
+        // included (1.33e6 pairs); the estimate counts two segments a panel, 1120 a half.
+        let e = Estimate::of(size(6.0, 10.0, 50.0));
+        assert_eq!(e.largest_sum, 550.0 * 2.0 * 1120.0);
+        // Without roll-up, the collocation points against one of the wake's sets.
+        let fixed = Estimate::of(Size { free_wake: false, ..size(6.0, 10.0, 50.0) });
+        assert_eq!(fixed.largest_sum, 2.0 * 60.0 * 500.0);
     }
 
     #[test]

@@ -21,6 +21,7 @@ use super::biot_savart::{
     AutoChoice, Induce, MIXED_PAIRS, Points, Segments, Velocities, add_induced, add_induced_sets, induce_at,
     influence_matrix,
 };
+use super::estimate::{Estimate, Size};
 use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
 use super::lattice::{Lattice, full_span, push_lattice_segments};
@@ -192,6 +193,13 @@ impl<T: Scalar> Simulation<T> {
             ks_m: ks0,
         });
         sim.cur = f;
+        if Estimate::of(Size::of(&sim.params)).largest_sum >= MIXED_PAIRS as f64 {
+            // A run whose largest sum will reach the exact sums' limit takes one
+            // precision from its first step (`auto`: mixed for every wake sum).
+            for choice in &mut sim.scratch.choices {
+                choice.set_large();
+            }
+        }
         sim
     }
 

@@ -51,8 +51,9 @@ use super::*;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// Exact direct sums below [`MIXED_PAIRS`] segment–point pairs (until the run's
-    /// roll-up reaches it); above, in plain simulations, mixed precision, and from
+    /// Exact direct sums in a run whose largest sum stays below [`MIXED_PAIRS`]
+    /// segment–point pairs (estimated from its sizes; else until its roll-up reaches
+    /// it); in larger plain simulations mixed precision from the first step, and from
     /// [`AUTO_PAIRS`] the tree where it pays;
     /// exact direct sums in gradient runs and optimizations (see
     /// [`Induce::TREE_IN_AUTO`]).
@@ -94,9 +95,11 @@ pub const AUTO_PAIRS: usize = 20_000_000;
 
 /// Fewest segment–point pairs for which `auto` sums in mixed precision where it does
 /// not take the tree (below, exact `f64` sums: every sum of the paper's case, 6 x 10
-/// panels and 50 steps, whose largest, the last roll-up, is about 1.35e6 pairs). Once a
-/// run's roll-up reaches it, the run's smaller sums at the collocation points follow
-/// ([`AutoChoice::set_large`]).
+/// panels and 50 steps, whose largest, the last roll-up, is about 1.33e6 pairs). A run
+/// whose largest sum is estimated at this size or more
+/// ([`Estimate::largest_sum`](crate::core::estimate::Estimate::largest_sum)) sums all
+/// its wake sums in mixed precision from its first step, and a run whose roll-up
+/// reaches it anyway from then on ([`AutoChoice::set_large`]).
 pub const MIXED_PAIRS: usize = 1_500_000;
 
 // A sum too large for exact sums reaches the tree's tries, and falls back to mixed
@@ -168,9 +171,10 @@ pub struct AutoChoice {
 
 impl AutoChoice {
     /// From now on, under `auto`, sum in mixed precision (where the tree does not
-    /// take the sum) whatever this sum's size: the run's largest sum, its roll-up, has
-    /// reached [`MIXED_PAIRS`], so its steps are past the exact sums' size, and the
-    /// step's smaller sums (at the collocation points) take the same precision.
+    /// take the sum) whatever this sum's size: the run's largest sum (its last roll-up,
+    /// as estimated at its start, or its roll-up now) reaches [`MIXED_PAIRS`], so the
+    /// run is past the exact sums' size, and its smaller sums (its first steps', those
+    /// at the collocation points) take the same precision.
     pub fn set_large(&mut self) {
         self.large = true;
     }

@@ -10,11 +10,14 @@ use common::*;
 /// Half span with mirror images against the full span modelled explicitly: the same
 /// physics summed in a different order. Fixed wake: agreement to roundoff (1e-10).
 /// Free wake at k = 0.75 (the roll-up amplifies roundoff through 50 steps): 1e-6.
+/// Both on exact sums (the full span's sums are twice the half's, and `auto` would
+/// take mixed precision for them).
 #[test]
 fn half_span_with_images_equals_full_span() {
+    let direct = "biot_savart.method=\"direct\"";
     for (free, tol) in [("wake.free=false", 1e-10), ("wake.free=true", 1e-6)] {
-        let half = run(shipped("paper-k0.75.toml", &[free])).0;
-        let full = run(shipped("paper-k0.75.toml", &[free, "wake.symmetry=false"])).0;
+        let half = run(shipped("paper-k0.75.toml", &[free, direct])).0;
+        let full = run(shipped("paper-k0.75.toml", &[free, "wake.symmetry=false", direct])).0;
         for (a, b, what) in [(half.cl, full.cl, "CL"), (half.ct, full.ct, "CT"), (half.cp, full.cp, "CP")] {
             assert!(rel(a, b) < tol, "{free}: {what} half {a} vs full {b}");
         }

@@ -11,7 +11,8 @@ use super::params::Params;
 pub struct Size {
     /// Chordwise panels M.
     pub chordwise: f64,
-    /// Spanwise panels N on the modelled half (or the whole wing without symmetry).
+    /// Spanwise panels N on each half (`mesh.spanwise`): the modelled half with
+    /// symmetry, each of the two halves modelled without it.
     pub spanwise: f64,
     /// Time steps.
     pub steps: f64,
@@ -68,7 +69,9 @@ impl Estimate {
     /// influence on the wing and, with a free wake, every moving wake node against every
     /// segment; twice over with symmetry; times (1 + directions) for a tangent run.
     pub fn of(s: Size) -> Self {
-        let (m, n, steps) = (s.chordwise, s.spanwise, s.steps);
+        // Without symmetry both halves are modelled: 2N panels across, no images.
+        let n = if s.symmetry { s.spanwise } else { 2.0 * s.spanwise };
+        let (m, steps) = (s.chordwise, s.steps);
         let wing = m * n;
         let images = if s.symmetry { 2.0 } else { 1.0 };
         let tangent = 1.0 + s.directions;
@@ -198,6 +201,12 @@ mod tests {
         // Without roll-up, the collocation points against one of the wake's sets.
         let fixed = Estimate::of(Size { free_wake: false, ..size(6.0, 10.0, 50.0) });
         assert_eq!(fixed.largest_sum, 2.0 * 60.0 * 500.0);
+        // Without symmetry both halves are modelled, 20 panels across, no images: 1050
+        // moving nodes (the solver's count too) against 2240 segments (the solver's
+        // about 2400, as with images).
+        let full = Estimate::of(Size { symmetry: false, ..size(6.0, 10.0, 50.0) });
+        assert_eq!(full.largest_sum, 1050.0 * 2240.0);
+        assert_eq!(full.wing_panels, 120.0);
     }
 
     #[test]

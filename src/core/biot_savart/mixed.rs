@@ -197,6 +197,87 @@ fn flush(acc: &mut [[f32; B]; 3], [u, v, w]: &mut [&mut [f64]; 3]) {
     }
 }
 
+/// The segments `ranges` of `segs`, one by one (two distances a pair), over the block
+/// of points `q` (relative to `origin`), in runs of [`END_RUN`] segments across the
+/// ranges, each run's `f32` sums added into `out`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn plain_segments<S: pulp::Simd>(
+    simd: S,
+    q: &[[f32; B]; 3],
+    origin: [f64; 3],
+    segs: &Segments<f64>,
+    ranges: &[std::ops::Range<usize>],
+    core2: f64,
+    s: &mut Scratch,
+    acc: &mut [[f32; B]; 3],
+    out: &mut [&mut [f64]; 3],
+) {
+    let ops = Ops(simd);
+    let o = origin;
+    let rel = |p: [f64; 3]| [(p[0] - o[0]) as f32, (p[1] - o[1]) as f32, (p[2] - o[2]) as f32];
+    let norms = |_, _, r1, r2| (simd.sqrt_f32s(ops.sq(r1)), simd.sqrt_f32s(ops.sq(r2)));
+    s.geometry.clear();
+    for k in ranges.iter().flat_map(|r| r.clone()) {
+        let (a, b) = (segs.a(k), segs.b(k));
+        let r0 = b - a;
+        let core = (core2 * (r0.x * r0.x + r0.y * r0.y + r0.z * r0.z)) as f32;
+        let (a, b) = (rel([a.x, a.y, a.z]), rel([b.x, b.y, b.z]));
+        let g = (segs.gamma[k] * FOUR_PI_INV) as f32;
+        s.geometry.push([a[0], a[1], a[2], b[0], b[1], b[2], g, core]);
+        if s.geometry.len() == END_RUN {
+            run_terms(simd, q, &s.geometry, norms, acc);
+            flush(acc, out);
+            s.geometry.clear();
+        }
+    }
+    if !s.geometry.is_empty() {
+        run_terms(simd, q, &s.geometry, norms, acc);
+        flush(acc, out);
+    }
+}
+
+/// The near field of `auto`'s tree at one target leaf in mixed precision: the
+/// segments `ranges` of `segs` at the points `p` (at most [`VERTEX_BLOCK`], one
+/// block), each pair as [`add_induced_sets_mixed`] sums a plain set, added into `out`.
+pub(super) fn add_near_mixed(
+    segs: &Segments<f64>,
+    ranges: &[std::ops::Range<usize>],
+    p: [&[f64]; 3],
+    core2: f64,
+    out: [&mut [f64]; 3],
+) {
+    /// The work for [`arch`]'s dispatch.
+    struct Near<'a, 'o> {
+        segs: &'a Segments<f64>,
+        ranges: &'a [std::ops::Range<usize>],
+        p: [&'a [f64]; 3],
+        core2: f64,
+        out: [&'o mut [f64]; 3],
+        scratch: &'o mut Scratch,
+    }
+    impl pulp::WithSimd for Near<'_, '_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) {
+            let Near { segs, ranges, p: [px, py, pz], core2, mut out, scratch } = self;
+            let n = px.len();
+            debug_assert!(n <= B);
+            if n == 0 {
+                return;
+            }
+            let o = [px[0], py[0], pz[0]];
+            let mut q = [[0.0f32; B]; 3];
+            for i in 0..n {
+                (q[0][i], q[1][i], q[2][i]) = ((px[i] - o[0]) as f32, (py[i] - o[1]) as f32, (pz[i] - o[2]) as f32);
+            }
+            let mut acc = [[0.0f32; B]; 3];
+            plain_segments(simd, &q, o, segs, ranges, core2, scratch, &mut acc, &mut out);
+        }
+    }
+    with_scratch(|scratch: &mut Scratch| arch().dispatch(Near { segs, ranges, p, core2, out, scratch }));
+}
+
 /// Every pass over one block of at most [`B`] points (module docs).
 #[inline(always)]
 fn block<S: pulp::Simd>(
@@ -217,25 +298,11 @@ fn block<S: pulp::Simd>(
         let p = rel([px[i], py[i], pz[i]]);
         (q[0][i], q[1][i], q[2][i]) = (p[0], p[1], p[2]);
     }
-    let ops = Ops(simd);
     let mut acc = [[0.0f32; B]; 3];
     for pass in passes {
         match pass {
             Pass::Plain(segs) => {
-                for run in (0..segs.len()).step_by(END_RUN) {
-                    s.geometry.clear();
-                    for k in run..(run + END_RUN).min(segs.len()) {
-                        let (a, b) = (segs.a(k), segs.b(k));
-                        let r0 = b - a;
-                        let core = (core2 * (r0.x * r0.x + r0.y * r0.y + r0.z * r0.z)) as f32;
-                        let (a, b) = (rel([a.x, a.y, a.z]), rel([b.x, b.y, b.z]));
-                        let g = (segs.gamma[k] * FOUR_PI_INV) as f32;
-                        s.geometry.push([a[0], a[1], a[2], b[0], b[1], b[2], g, core]);
-                    }
-                    let norms = |_, _, r1, r2| (simd.sqrt_f32s(ops.sq(r1)), simd.sqrt_f32s(ops.sq(r2)));
-                    run_terms(simd, &q, &s.geometry, norms, &mut acc);
-                    flush(&mut acc, &mut out);
-                }
+                plain_segments(simd, &q, o, segs, std::slice::from_ref(&(0..segs.len())), core2, s, &mut acc, &mut out)
             }
             Pass::Vertices(g) => {
                 let m = g.x.len();

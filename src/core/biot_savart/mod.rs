@@ -34,6 +34,7 @@ use super::real::Real;
 use super::sensitivity::tangent::Tangent;
 use super::vec3::Vec3;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// Straight vortex segments, structure-of-arrays.
 #[derive(Clone, Debug)]
@@ -358,6 +359,37 @@ pub trait Induce: Real {
     fn add_induced_sets_mixed(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
         Self::add_induced_sets(sets, pts, core2, out);
     }
+    /// The near field of `auto`'s tree at one target leaf's points `p`: the segments
+    /// `near` (ranges) of `segs`, added into `out`; for `f64` in mixed precision, for the
+    /// other scalars exactly (as `"tree"` sums its near field).
+    fn add_near_mixed(
+        segs: &Segments<Self>,
+        near: &[Range<usize>],
+        p: [&[Self]; 3],
+        core2: Self,
+        out: [&mut [Self]; 3],
+    ) {
+        add_near_exact(segs, near, p, core2, out);
+    }
+}
+
+/// The tree's near field at one target leaf's points `p`, exactly: the segments
+/// `ranges` of `segs`, added into `out`.
+fn add_near_exact<T: Real>(
+    segs: &Segments<T>,
+    ranges: &[Range<usize>],
+    [px, py, pz]: [&[T]; 3],
+    core2: T,
+    [u, v, w]: [&mut [T]; 3],
+) {
+    vectorized(
+        #[inline(always)]
+        || {
+            for r in ranges {
+                kernel(segs, r.clone(), px, py, pz, core2, u, v, w);
+            }
+        },
+    );
 }
 
 impl Induce for f64 {
@@ -366,6 +398,15 @@ impl Induce for f64 {
     }
     fn add_induced_sets_mixed(sets: &[&Segments<Self>], pts: &Points<Self>, core2: Self, out: &mut Velocities<Self>) {
         add_induced_sets_mixed(sets, pts, core2, out);
+    }
+    fn add_near_mixed(
+        segs: &Segments<Self>,
+        near: &[Range<usize>],
+        p: [&[Self]; 3],
+        core2: Self,
+        out: [&mut [Self]; 3],
+    ) {
+        mixed::add_near_mixed(segs, near, p, core2, out);
     }
 }
 

@@ -33,7 +33,8 @@
 //! [`LEAF_POINTS`]; each leaf walks the source tree and takes a node's expansion when
 //! `ρ_node + ρ_leaf < θ |c_node − c_leaf|` (the two bounding spheres' radii about their
 //! centres), else opens it, down to source leaves, which go to the exact kernel
-//! vectorised over the leaf's points. The error falls as about `θ³` (measured in
+//! vectorised over the leaf's points (under `auto`, for `f64`, in mixed precision:
+//! [`Induce::add_near_mixed`]). The error falls as about `θ³` (measured in
 //! docs/performance.md); the cost per step grows as `N log N` in the wake size.
 //!
 //! **Derivatives.** The tree's structure (the split, the radii, which node is near or
@@ -118,10 +119,13 @@ fn mixed_is_faster() -> bool {
 pub const LONG: f64 = 4.0;
 
 /// The largest share of the direct sum's pairs that `auto`'s tree may count as its
-/// own work (near pairs plus 4 pairs per expansion evaluated): the tree's near field runs
-/// in small blocks in `f64`, about half as fast per pair as the exact direct kernel and
-/// a quarter as fast as the mixed-precision one that `auto` otherwise takes (measured).
-pub const AUTO_WORK: f64 = 0.15;
+/// own work (near pairs plus 4 pairs per expansion evaluated). `auto`'s tree sums its
+/// near field in mixed precision ([`Induce::add_near_mixed`]), one segment at a time
+/// in blocks of one leaf's points, where the mixed-precision direct sums that `auto`
+/// otherwise takes share each vertex's distances; 0.3 to 0.5 made the same choices on
+/// the runs measured (docs/performance.md, "Far-field wake"): the tree where the wake
+/// stays a sheet, mixed precision where it rolls up and stretches.
+pub const AUTO_WORK: f64 = 0.4;
 
 /// Most segments in a source leaf.
 pub const LEAF_SEGMENTS: usize = 32;
@@ -212,15 +216,22 @@ pub fn induce_at<T: Induce>(
     let sources = sets.iter().map(|s| s.len()).sum::<usize>();
     let pairs = sources.saturating_mul(pts.len());
     if far.uses_tree::<T>(sources, pts.len()) {
-        if far.method != Method::Auto || (choice.tree && step < choice.retry) {
+        if far.method != Method::Auto {
             add_induced_tree(sets, pts, core2, far.theta, out);
+            return;
+        }
+        // `auto`'s tree sums its near field in mixed precision where that is faster.
+        let near = if mixed_is_faster() { Near::Mixed } else { Near::Exact };
+        if choice.tree && step < choice.retry {
+            let done = tree_sum(sets, pts, core2, far.theta, None, near, out);
+            debug_assert!(done, "a sum without a work limit is always done");
             return;
         }
         if step >= choice.retry {
             // `auto` sums on the tree only where the tree's count of its own work is
             // well below the direct sum's (a tangled or stretched wake keeps most
             // pairs near).
-            choice.tree = tree_sum(sets, pts, core2, far.theta, Some(AUTO_WORK), out);
+            choice.tree = tree_sum(sets, pts, core2, far.theta, Some(AUTO_WORK), near, out);
             choice.misses = if choice.tree { 0 } else { choice.misses.saturating_add(1) };
             let wait = AUTO_RETRY << choice.misses.saturating_sub(1).min(16);
             choice.retry = step + wait.min(AUTO_RETRY_MAX);
@@ -543,14 +554,14 @@ impl<T: Real> Sources<T> {
 /// near field by the exact kernel with core `core2`, the far field by the expansions.
 /// Each point's sum runs in an order fixed by the tree, so the result does not depend
 /// on the number of threads.
-pub fn add_induced_tree<T: Real>(
+pub fn add_induced_tree<T: Induce>(
     sets: &[&Segments<T>],
     pts: &Points<T>,
     core2: T,
     theta: f64,
     out: &mut Velocities<T>,
 ) {
-    let done = tree_sum(sets, pts, core2, theta, None, out);
+    let done = tree_sum(sets, pts, core2, theta, None, Near::Exact, out);
     debug_assert!(done, "a sum without a work limit is always done");
 }
 
@@ -558,15 +569,24 @@ pub fn add_induced_tree<T: Real>(
 /// (about three times its operations; measured as the best fit of the tree's times).
 const FAR_COST: usize = 4;
 
+/// How the tree sums its near field: exactly in the scalar's arithmetic (`"tree"`),
+/// or as [`Induce::add_near_mixed`] does (`auto`: mixed precision for `f64`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Near {
+    Exact,
+    Mixed,
+}
+
 /// The tree's sum, or nothing if `limit` is given and the tree's own count of its
 /// work (near pairs plus [`FAR_COST`] per expansion evaluated) exceeds that fraction
 /// of the direct sum's pairs; returns whether it summed.
-fn tree_sum<T: Real>(
+fn tree_sum<T: Induce>(
     sets: &[&Segments<T>],
     pts: &Points<T>,
     core2: T,
     theta: f64,
     limit: Option<f64>,
+    near_field: Near,
     out: &mut Velocities<T>,
 ) -> bool {
     let n = pts.len();
@@ -618,14 +638,24 @@ fn tree_sum<T: Real>(
             let (px, py, pz) = (gather(&pts.x), gather(&pts.y), gather(&pts.z));
             let zero = T::from_f64(0.0);
             let [mut u, mut v, mut w] = [vec![zero; ids.len()], vec![zero; ids.len()], vec![zero; ids.len()]];
+            // The long segments, then the near leaves (consecutive ones as one range; the
+            // long ones lie past every leaf).
+            let mut ranges = vec![sources.long.clone()];
+            for &k in near {
+                let Node { lo, hi, .. } = sources.nodes[k];
+                match ranges.last_mut() {
+                    Some(last) if last.end == lo => last.end = hi,
+                    _ => ranges.push(lo..hi),
+                }
+            }
+            let (p, out) = ([&px[..], &py[..], &pz[..]], [&mut u[..], &mut v[..], &mut w[..]]);
+            match near_field {
+                Near::Exact => add_near_exact(&sources.segs, &ranges, p, core2, out),
+                Near::Mixed => T::add_near_mixed(&sources.segs, &ranges, p, core2, out),
+            }
             vectorized(
                 #[inline(always)]
                 || {
-                    kernel(&sources.segs, sources.long.clone(), &px, &py, &pz, core2, &mut u, &mut v, &mut w);
-                    for &k in near {
-                        let range = sources.nodes[k].lo..sources.nodes[k].hi;
-                        kernel(&sources.segs, range, &px, &py, &pz, core2, &mut u, &mut v, &mut w);
-                    }
                     for &k in far {
                         far_field(&sources.moments[k], &px, &py, &pz, &mut u, &mut v, &mut w);
                     }
@@ -788,11 +818,20 @@ mod tests {
         let auto = FarField::default();
         let segs = sheet(150, 16);
         let pts = points(&segs);
-        let (direct, _) = both(&segs, &pts, DEFAULT_THETA);
+        let (direct, tree) = both(&segs, &pts, DEFAULT_THETA);
         let mut out = Velocities::default();
         out.zeroed(pts.len());
         induce(&auto, &[&segs], &pts, 1e-4, &mut out);
         assert!(out.u != direct.u && error(&direct, &out) < 1e-3, "{:e}", error(&direct, &out));
+        // It is `"tree"`'s sum with the near field in mixed precision: within a few `f32`
+        // roundings a pair of it (mixed precision's largest errors on a sheet are about
+        // 3e-7 of the largest velocity, docs/performance.md; asked 1e-5), not equal;
+        // the same sum where mixed precision is not faster.
+        if mixed_is_faster() {
+            assert!(out.u != tree.u && error(&tree, &out) < 1e-5, "{:e}", error(&tree, &out));
+        } else {
+            assert!(out.u == tree.u && out.v == tree.v && out.w == tree.w);
+        }
         let mut tangle = Segments::new();
         for k in 0..segs.len() {
             let t = k as f64;

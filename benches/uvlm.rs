@@ -65,7 +65,7 @@ fn one_step_at_50(b: divan::Bencher) {
 
 /// The whole paper case (k = 0.75, free wake, mirror images) at 50..400 steps, with
 /// the default `biot_savart.method = "auto"` (exact direct sums at 50 steps, mixed
-/// precision in the larger sums of the longer runs).
+/// precision from the first step in the longer runs).
 #[divan::bench(args = [50, 100, 200, 400], sample_count = 5)]
 fn paper_case_steps(b: divan::Bencher, steps: usize) {
     let p = paper_case(steps);

@@ -79,7 +79,8 @@ fn stroke_descriptions_of_figs_8_and_9() {
 }
 
 /// `biot_savart.method = "auto"` (the default) is the direct sums, bit for bit, on the
-/// paper's case: no sum of its run reaches `MIXED_PAIRS` (nor the tree's `AUTO_PAIRS`).
+/// paper's case: no sum of its run reaches `MIXED_PAIRS` (nor the tree's `AUTO_PAIRS`),
+/// nor does its estimated largest sum (1.23e6 pairs).
 #[test]
 fn auto_is_the_direct_sums_on_the_paper_case() {
     let auto = run(shipped("paper-k0.75.toml", &[])).0;
@@ -88,13 +89,13 @@ fn auto_is_the_direct_sums_on_the_paper_case() {
 }
 
 /// Under `auto`, a run whose largest sum is estimated (from its sizes) at `MIXED_PAIRS`
-/// or more takes mixed precision for every wake sum from its first step, not from the
-/// step where a sum first reaches that size: the paper's case refined to 12 x 20
-/// panels and 80 steps a period over half a period (40 steps; its last roll-up is
-/// estimated at 3.5e6 pairs, its first steps' sums are a few thousand) gives the
-/// `mixed` run's loads at every step, bit for bit (the direct ones on a CPU where mixed
-/// precision is not faster), and from the first step on they differ from the direct
-/// sums' in their last bits.
+/// or more takes `mixed`'s sums from its first step, not from the step where a sum
+/// first reaches that size: the paper's case refined to 12 x 20 panels and 80 steps a
+/// period over half a period (40 steps; its last roll-up is estimated at 3.5e6 pairs,
+/// its first steps' sums are some 1e4 pairs) gives the `mixed` run's loads at every
+/// step, bit for bit (the direct ones on a CPU where mixed precision is not faster),
+/// and they differ from the direct sums' in their last bits from the third step at the
+/// latest (the first loads that see a rolled-up wake).
 #[test]
 fn auto_takes_one_precision_for_a_whole_large_run() {
     let refine = [

@@ -10,8 +10,8 @@ use common::*;
 /// Half span with mirror images against the full span modelled explicitly: the same
 /// physics summed in a different order. Fixed wake: agreement to roundoff (1e-10).
 /// Free wake at k = 0.75 (the roll-up amplifies roundoff through 50 steps): 1e-6.
-/// Both on exact sums (the full span's sums are twice the half's, and `auto` would
-/// take mixed precision for them).
+/// Both on exact sums (with a free wake the full span's estimated last roll-up, 2.4e6
+/// pairs, is past `auto`'s limit for exact sums, the half span's is not).
 #[test]
 fn half_span_with_images_equals_full_span() {
     let direct = "biot_savart.method=\"direct\"";

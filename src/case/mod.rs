@@ -433,7 +433,8 @@ pub struct Case {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BiotSavartCase {
-    /// `"auto"` (direct below a size; above, the tree or mixed precision), `"direct"`,
+    /// `"auto"` (direct in a run whose largest sum is small; in a larger one mixed
+    /// precision from the first step, and the tree where it pays), `"direct"`,
     /// `"tree"` or `"mixed"`.
     pub method: crate::core::biot_savart::Method,
     /// The tree's opening ratio θ, between 0 and 1 (smaller: more accurate, slower).

@@ -58,9 +58,10 @@ pub struct Estimate {
     pub memory_bytes: f64,
     /// Biot–Savart segment–point evaluations over the whole run.
     pub pairs: f64,
-    /// Segment–point pairs of the run's largest single sum over the wake: the roll-up
-    /// of its last step (free wake), else one of the last step's two sums at the
-    /// collocation points (the wake's spanwise or streamwise segments).
+    /// Segment–point pairs of the run's largest single sum over the wake, at its last
+    /// step: the larger of its roll-up (free wake; two segments a panel, about 8 % fewer
+    /// than the solver's sets hold) and one of its two sums at the collocation points
+    /// (the wake's spanwise or streamwise segments).
     pub largest_sum: f64,
 }
 

@@ -22,7 +22,8 @@
 //! segments' data is loaded and nothing stored inside the loop. Fused multiply-adds
 //! throughout, in every variant (pulp's generic code fuses in software), so the
 //! variants give the same bits; the blocks start at multiples of [`VERTEX_BLOCK`]
-//! whatever the split across threads, so the thread count does not change them either.
+//! whatever the split across threads (the tree's near field: its leaves, fixed by the
+//! tree), so the thread count does not change them either.
 
 use super::*;
 

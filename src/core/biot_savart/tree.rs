@@ -131,6 +131,8 @@ pub const AUTO_WORK: f64 = 0.4;
 pub const LEAF_SEGMENTS: usize = 32;
 /// Most points in a target leaf.
 pub const LEAF_POINTS: usize = 32;
+// `auto`'s mixed-precision near field sums a leaf as one block of points.
+const _: () = assert!(LEAF_POINTS <= VERTEX_BLOCK);
 
 impl Method {
     /// The method that gives the same sums as this one's tangents and dual numbers:
@@ -780,7 +782,8 @@ mod tests {
     #[test]
     fn a_run_past_the_exact_sums_size_sums_its_small_sums_in_mixed_precision() {
         // A sum below MIXED_PAIRS: `auto` gives the exact sums, bit for bit, until the
-        // solver marks the sum's choice large (its roll-up reached MIXED_PAIRS), then
+        // solver marks the sum's choice large (the run's estimated largest sum, at its
+        // start, or its roll-up reached MIXED_PAIRS), then
         // the mixed-precision sums, bit for bit (the exact ones on a CPU where mixed
         // precision is not faster).
         let segs = sheet(10, 8);
@@ -824,8 +827,8 @@ mod tests {
         induce(&auto, &[&segs], &pts, 1e-4, &mut out);
         assert!(out.u != direct.u && error(&direct, &out) < 1e-3, "{:e}", error(&direct, &out));
         // It is `"tree"`'s sum with the near field in mixed precision: within a few `f32`
-        // roundings a pair of it (mixed precision's largest errors on a sheet are about
-        // 3e-7 of the largest velocity, docs/performance.md; asked 1e-5), not equal;
+        // roundings a pair of it (mixed precision's largest errors on a sheet are 3e-7 to
+        // 7e-7 of the largest velocity, docs/performance.md; asked 1e-5), not equal;
         // the same sum where mixed precision is not faster.
         if mixed_is_faster() {
             assert!(out.u != tree.u && error(&tree, &out) < 1e-5, "{:e}", error(&tree, &out));
@@ -845,7 +848,12 @@ mod tests {
         let mut out = Velocities::default();
         out.zeroed(pts.len());
         induce(&auto, &[&tangle], &pts, 1e-4, &mut out);
-        assert!(out.u == mixed.u && out.v == mixed.v && out.w == mixed.w, "{:e}", error(&mixed, &out));
+        // (The exact sums where mixed precision is not faster.)
+        let mut exact = Velocities::default();
+        exact.zeroed(pts.len());
+        add_induced(&tangle, &pts, 1e-4, &mut exact);
+        let want = if mixed_is_faster() { &mixed } else { &exact };
+        assert!(out.u == want.u && out.v == want.v && out.w == want.w, "{:e}", error(want, &out));
         // Below `MIXED_PAIRS` auto is the exact direct sum, bit for bit.
         let few = Points { x: pts.x[..50].to_vec(), y: pts.y[..50].to_vec(), z: pts.z[..50].to_vec() };
         assert!(few.len() * tangle.len() < MIXED_PAIRS);

@@ -196,9 +196,7 @@ impl<T: Scalar> Simulation<T> {
         if Estimate::of(Size::of(&sim.params)).largest_sum >= MIXED_PAIRS as f64 {
             // A run whose largest sum will reach the exact sums' limit takes one
             // precision from its first step (`auto`: mixed for every wake sum).
-            for choice in &mut sim.scratch.choices {
-                choice.set_large();
-            }
+            sim.scratch.choices.iter_mut().for_each(AutoChoice::set_large);
         }
         sim
     }
@@ -497,9 +495,7 @@ impl<T: Scalar> Simulation<T> {
         induce_at(&self.params.biot_savart, &mut s.choices[2], i, &all, &s.pts, self.core2, &mut s.vel);
         if s.pts.len() * all.iter().map(|set| set.len()).sum::<usize>() >= MIXED_PAIRS {
             // The run is past the exact sums' size: its other sums follow (`auto`).
-            for k in [0, 1, 3] {
-                s.choices[k].set_large();
-            }
+            s.choices.iter_mut().for_each(AutoChoice::set_large);
         }
         let dt = T::from_f64(self.dt_s);
         let cols = self.wake.cols;

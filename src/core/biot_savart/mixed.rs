@@ -198,6 +198,20 @@ fn flush(acc: &mut [[f32; B]; 3], [u, v, w]: &mut [&mut [f64]; 3]) {
     }
 }
 
+/// A block's origin (its first point) and its points relative to it in `f32` (at
+/// most [`B`], at least one); lanes past them repeat the origin: computed, never added.
+#[inline(always)]
+fn block_points([px, py, pz]: [&[f64]; 3]) -> ([f64; 3], [[f32; B]; 3]) {
+    let n = px.len();
+    debug_assert!(n <= B && n > 0);
+    let o = [px[0], py[0], pz[0]];
+    let mut q = [[0.0f32; B]; 3];
+    for i in 0..n {
+        (q[0][i], q[1][i], q[2][i]) = ((px[i] - o[0]) as f32, (py[i] - o[1]) as f32, (pz[i] - o[2]) as f32);
+    }
+    (o, q)
+}
+
 /// The segments `ranges` of `segs`, one by one (two distances a pair), over the block
 /// of points `q` (relative to `origin`), in runs of [`END_RUN`] segments across the
 /// ranges, each run's `f32` sums added into `out`.
@@ -261,17 +275,11 @@ pub(super) fn add_near_mixed(
         type Output = ();
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, simd: S) {
-            let Near { segs, ranges, p: [px, py, pz], core2, mut out, scratch } = self;
-            let n = px.len();
-            debug_assert!(n <= B);
-            if n == 0 {
+            let Near { segs, ranges, p, core2, mut out, scratch } = self;
+            if p[0].is_empty() {
                 return;
             }
-            let o = [px[0], py[0], pz[0]];
-            let mut q = [[0.0f32; B]; 3];
-            for i in 0..n {
-                (q[0][i], q[1][i], q[2][i]) = ((px[i] - o[0]) as f32, (py[i] - o[1]) as f32, (pz[i] - o[2]) as f32);
-            }
+            let (o, q) = block_points(p);
             let mut acc = [[0.0f32; B]; 3];
             plain_segments(simd, &q, o, segs, ranges, core2, scratch, &mut acc, &mut out);
         }
@@ -289,16 +297,9 @@ fn block<S: pulp::Simd>(
     core2: f64,
     s: &mut Scratch,
 ) {
-    let n = px.len();
-    debug_assert!(n <= B && n > 0);
-    let o = [px[0], py[0], pz[0]];
+    debug_assert!(!px.is_empty());
+    let (o, q) = block_points([px, py, pz]);
     let rel = |p: [f64; 3]| [(p[0] - o[0]) as f32, (p[1] - o[1]) as f32, (p[2] - o[2]) as f32];
-    // Lanes past `n` repeat the origin: computed, never added.
-    let mut q = [[0.0f32; B]; 3];
-    for i in 0..n {
-        let p = rel([px[i], py[i], pz[i]]);
-        (q[0][i], q[1][i], q[2][i]) = (p[0], p[1], p[2]);
-    }
     let mut acc = [[0.0f32; B]; 3];
     for pass in passes {
         match pass {

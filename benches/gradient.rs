@@ -50,6 +50,14 @@ fn direct_gradient_row(b: divan::Bencher, r: usize) {
     b.bench_local(|| divan::black_box(gradients(&p, Method::Direct).expect("runs")));
 }
 
+/// The whole gradient by reverse mode (one recorded run and one backward sweep,
+/// whatever the number of variables): the same rows.
+#[divan::bench(args = [2, 5, 6], sample_count = 5)]
+fn adjoint_gradient_row(b: divan::Bencher, r: usize) {
+    let p = row(r);
+    b.bench_local(|| divan::black_box(gradients(&p, Method::Adjoint).expect("runs")));
+}
+
 /// The dual-number reference for Table 3 row 2 (one dual run per variable).
 #[divan::bench(sample_count = 3)]
 fn dual_gradient_row2(b: divan::Bencher) {
@@ -200,8 +208,8 @@ fn optimize_row(b: divan::Bencher, r: usize) {
 
 /// Table 3 row 6 refined to 12 x 20 panels and 80 steps a period: one simulation with
 /// `auto` (the default: mixed precision in the large sums) and with exact direct sums,
-/// and the 28-variable gradient by the direct method (whose tangent run takes exact
-/// direct sums under `auto`), the ratio of issue #17's target.
+/// and the 28-variable gradient by the direct method and by reverse mode (both take
+/// exact direct sums under `auto`), the ratio of issue #17's target.
 fn fine_row6(method: &str) -> Params<f64> {
     let mut sets = ["mesh.chordwise=12", "mesh.spanwise=20", "time.steps_per_period=80"].map(String::from).to_vec();
     sets.push(format!("biot_savart.method=\"{method}\""));
@@ -221,4 +229,11 @@ fn fine_simulation(b: divan::Bencher, method: &str) {
 fn fine_direct_gradient_row6(b: divan::Bencher) {
     let p = fine_row6("auto");
     b.bench_local(|| divan::black_box(gradients(&p, Method::Direct).expect("runs")));
+}
+
+/// The same gradient by reverse mode.
+#[divan::bench(sample_count = 2)]
+fn fine_adjoint_gradient_row6(b: divan::Bencher) {
+    let p = fine_row6("auto");
+    b.bench_local(|| divan::black_box(gradients(&p, Method::Adjoint).expect("runs")));
 }

@@ -142,10 +142,28 @@ fn gradient_writes_json_and_refuses_what_does_not_exist() {
         assert!(g["functions"][f]["value"].is_number(), "{f}");
     }
     assert_eq!(g["functions"]["KS"].as_array().map(|a| a.len()), Some(11), "KS at steps 10..=20");
+    // `--method adjoint`: the same values and, to rounding, the same gradients.
+    let adj = dir.path().join("a");
+    let mut args = vec!["gradient", twist.as_str(), "--method", "adjoint", "--out", adj.to_str().expect("utf-8")];
+    args.extend(short);
+    let o = flapwing(&args, dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(adj.join("gradient.json")).expect("gradient")).expect("json");
+    assert_eq!(a["method"], "adjoint");
+    for f in ["CL", "CT", "CP", "efficiency"] {
+        let (x, y) = (&a["functions"][f], &g["functions"][f]);
+        let (gx, gy) = (x["gradient"].as_array().expect("gradient"), y["gradient"].as_array().expect("gradient"));
+        for (p, q) in gx.iter().zip(gy) {
+            let (p, q) = (p.as_f64().expect("number"), q.as_f64().expect("number"));
+            // Agreement of the two methods: 1e-10 relative (tests/gradients.rs).
+            assert!((p - q).abs() <= 1e-10 * q.abs().max(1e-8), "{f}: adjoint {p} vs direct {q}");
+        }
+    }
     let refusals: [(&[&str], &str); 3] = [
         (&["gradient", &case("paper-k0.75.toml")], "no design variable"),
         (&["gradient", &twist, "--variable", "bend1.amplitude_chords"], "no such design variable"),
-        (&["gradient", &twist, "--method", "adjoint"], "not one of direct, dual, fd"),
+        (&["gradient", &twist, "--method", "reverse"], "not one of direct, adjoint, dual, fd"),
     ];
     for (args, says) in refusals {
         let o = flapwing(args, dir.path());

@@ -324,3 +324,49 @@ fn mixed_precision_cases_differentiate_the_direct_sums() {
     let (m, d) = (run(mixed).0, run(direct).0);
     assert!(m.cl != d.cl && rel(m.cl, d.cl) < 1e-3, "mixed {} vs direct {}", m.cl, d.cl);
 }
+
+/// Reverse mode (the adjoint) against the direct method: the same derivatives in a
+/// different order of operations, so agreement to 1e-10 relative as between the
+/// direct method and dual numbers, for C_L, C_T, C_P, efficiency and every KS_i: at
+/// k = 0.1 and 0.75, twisted and untwisted, with a free wake, five free rows, a fixed
+/// wake, the full span without images, the pressure power model, Kutta–Joukowski
+/// forces and the 28 spline knots. Kutta–Joukowski evaluates each bound segment at
+/// its own midpoint, where `D = P (P + S) + δ²|r0|²` holds the cancellation
+/// `P + S ≈ 1e-16 P` beside the guard core's `1e-12 |r0|²`: every method's
+/// derivative of those pairs carries roundoff times 1e12, so there the methods agree
+/// to 1e-5 (measured 1.5e-6 adjoint against direct; direct against dual numbers
+/// 4e-8). The values are the `f64` simulation's, bit for bit.
+#[test]
+fn adjoint_matches_the_direct_method() {
+    let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
+    let short = ["time.periods=0.75", "time.average_periods=0.5"];
+    let cases: [(&str, &[&str], f64); 9] = [
+        ("paper-k0.1-twist.toml", &[], 1e-10),
+        ("paper-k0.1.toml", &untwisted, 1e-10),
+        ("paper-k0.75-twist.toml", &[], 1e-10),
+        ("paper-k0.75.toml", &untwisted, 1e-10),
+        ("paper-k0.75-twist.toml", &["wake.free_rows=5"], 1e-10),
+        ("paper-k0.1-twist.toml", &["wake.free=false"], 1e-10),
+        ("paper-k0.75-twist.toml", &["wake.symmetry=false", "loads.power=\"pressure\"", short[0], short[1]], 1e-10),
+        ("paper-k0.75-twist.toml", &["loads.forces=\"kutta_joukowski\"", short[0], short[1]], 1e-5),
+        ("paper-k0.75-spline28.toml", &[], 1e-10),
+    ];
+    for (case, sets, tol) in cases {
+        let p = shipped(case, sets);
+        let adjoint = gradients(&p, Method::Adjoint).expect("adjoint run");
+        let direct = gradients(&p, Method::Direct).expect("direct run");
+        let w = worst(&adjoint, &direct);
+        eprintln!("{case} {sets:?}: adjoint vs direct {w:.2e}");
+        assert!(w < tol, "{case} {sets:?}: adjoint vs direct {w:.2e}");
+        let (m, _) = run(p.clone());
+        assert_eq!(adjoint.cl.value.to_bits(), m.cl.to_bits(), "{case} {sets:?}");
+        assert_eq!(adjoint.efficiency.value.to_bits(), m.efficiency.to_bits(), "{case} {sets:?}");
+        assert_eq!(adjoint.ks.len(), direct.ks.len());
+    }
+    // On the tree the adjoint is the direct method's (its sums have no record).
+    let p = shipped(
+        "paper-k0.75-twist.toml",
+        &["biot_savart.method=\"tree\"", "biot_savart.theta=0.6", short[0], short[1]],
+    );
+    assert_eq!(gradients(&p, Method::Adjoint).expect("adjoint"), gradients(&p, Method::Direct).expect("direct"));
+}

@@ -52,10 +52,11 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     let params = case.resolve()?;
     let method = match method.as_str() {
         "direct" => Method::Direct,
+        "adjoint" => Method::Adjoint,
         "dual" => Method::Dual,
         "fd" if step.is_finite() && step > 0.0 => Method::FiniteDifference { step },
         "fd" => bail!("--step: must be a positive number, got {step}"),
-        other => bail!("--method: `{other}` is not one of direct, dual, fd"),
+        other => bail!("--method: `{other}` is not one of direct, adjoint, dual, fd"),
     };
     let all = design_variables(&params);
     if all.is_empty() {
@@ -72,8 +73,14 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     // Only the variables asked for are differentiated (in the case's order).
     let total = all.len();
     let vars: Vec<_> = all.into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
-    let directions = if method == Method::Direct { vars.len() } else { 1 };
-    within_budget(path, &params, directions, budget)?;
+    if method == Method::Adjoint {
+        // One plain run's sizes, and the record beside it.
+        let tape = flapwing::core::estimate::adjoint_bytes(flapwing::core::estimate::Size::of(&params));
+        super::plan_or_refuse_with(&path.display(), &params, 0, tape, budget)?;
+    } else {
+        let directions = if method == Method::Direct { vars.len() } else { 1 };
+        within_budget(path, &params, directions, budget)?;
+    }
     let run = RunDir::new(out.as_deref(), path, "-gradient", force)?;
     let started = Instant::now();
     let g = gradients_of(&params, method, vars).with_context(|| format!("{}: simulation failed", path.display()))?;
@@ -90,6 +97,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         "case": path.display().to_string(),
         "method": match method {
             Method::Direct => "direct".to_string(),
+            Method::Adjoint => "adjoint".to_string(),
             Method::Dual => "dual".to_string(),
             Method::FiniteDifference { step } => format!("fd (central, step {step})"),
         },

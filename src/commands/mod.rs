@@ -97,7 +97,18 @@ pub fn plan_or_refuse(
     directions: usize,
     budget: Budget,
 ) -> Result<flapwing::budget::Planned> {
-    flapwing::budget::plan(params, directions, 0.0, budget.allow_large).map_err(|e| {
+    plan_or_refuse_with(what, params, directions, 0.0, budget)
+}
+
+/// [`plan_or_refuse`] with `extra_bytes` kept beside the run (reverse mode's record).
+pub fn plan_or_refuse_with(
+    what: &dyn std::fmt::Display,
+    params: &flapwing::core::params::Params<f64>,
+    directions: usize,
+    extra_bytes: f64,
+    budget: Budget,
+) -> Result<flapwing::budget::Planned> {
+    flapwing::budget::plan(params, directions, extra_bytes, budget.allow_large).map_err(|e| {
         let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
         anyhow::anyhow!("{what}: {e}; {way}")
     })

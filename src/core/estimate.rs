@@ -26,6 +26,21 @@ pub struct Size {
     pub directions: f64,
 }
 
+/// Bytes that reverse mode's record of a run of these sizes holds
+/// ([`crate::core::sensitivity::Method::Adjoint`]): about 80 B a recorded variable
+/// (its record, value and adjoints, and the sums' records of their inputs), with
+/// about 15 variables a wake corner and step and 312 a wing node and step.
+/// Fitted to three recorded runs (the paper's case over 1.25 periods and 12 x 20 / 80
+/// over 0.75 and 1.25; within 10 % of their counts, docs/performance.md).
+pub fn adjoint_bytes(s: Size) -> f64 {
+    let n = if s.symmetry { s.spanwise } else { 2.0 * s.spanwise };
+    let (cols, nodes) = (n + 1.0, (s.chordwise + 1.0) * (n + 1.0));
+    // Σ over the steps of the wake's corners (an upper bound for a wake with fixed
+    // rows: its images are recorded every step, moving or not).
+    let corners = cols * s.steps * (s.steps + 1.0) / 2.0;
+    80.0 * (15.0 * corners + 312.0 * nodes * s.steps)
+}
+
 impl Size {
     /// The sizes of `params`, a plain run.
     pub fn of<T>(params: &Params<T>) -> Self {

@@ -13,6 +13,35 @@ pub trait Factor: Real {
     /// value system once and the tangents through the same factors (Eq 21) instead of
     /// factoring a matrix of this scalar.
     const DIRECT: bool = false;
+    /// Whether this scalar records its operations on the calling thread (reverse
+    /// mode's tape): the solver then keeps every operation on a step's own thread
+    /// (only the factoring of `C1`'s values, which records nothing, may move).
+    const RECORDS: bool = false;
+    /// For a [`Factor::DIRECT`] scalar, Eq 21's circulation into `out`: `gamma` holds
+    /// the values of `C1 Γ = b` (solved with `lu`, the factors of `C1`'s values) and `r`
+    /// the right-hand side whose derivatives are `db − dC1 Γ`. By default each
+    /// direction of [`Real::tangent`] is solved through the same factors.
+    fn direct_circulation(lu: FaerLu, gamma: &[f64], r: &[Self], out: &mut [Self]) {
+        let n = gamma.len();
+        let dirs = Self::directions();
+        // Column k of the tangent right-hand sides, column-major n x directions.
+        let mut d = vec![0.0; n * dirs];
+        for (m, r) in r.iter().enumerate() {
+            for k in 0..dirs {
+                d[m + k * n] = r.tangent(k);
+            }
+        }
+        for column in d.chunks_mut(n) {
+            lu.solve_in_place(column);
+        }
+        let mut dm = vec![0.0; dirs];
+        for m in 0..n {
+            for k in 0..dirs {
+                dm[k] = d[m + k * n];
+            }
+            out[m] = Self::from_parts(gamma[m], &dm);
+        }
+    }
     /// Factor a column-major `n x n` matrix; `None` if it is singular.
     fn factor(a: &[Self], n: usize) -> Option<Self::Lu>;
 }

@@ -356,7 +356,7 @@ impl<T: Scalar> Simulation<T> {
         let far = &self.params.biot_savart;
         let Scratch { wake_attached, wake_span, wake_chord, pts, vel, vel_wake_chord, matrix, choices, .. } = &mut *s;
         // Wake influence, streamwise and spanwise parts kept apart (Eq 5 reuses the first).
-        let wake = move || {
+        let mut wake = move || {
             vel_wake_chord.zeroed(n);
             induce_at(far, &mut choices[0], i, &[&*wake_chord], pts, core2, vel_wake_chord);
             vel.zeroed(n);
@@ -373,7 +373,20 @@ impl<T: Scalar> Simulation<T> {
                 T::factor(matrix, n).map(Factors::Own)
             }
         };
-        let lu = rayon::join(factor, wake).0.ok_or(SolveError::Singular { step: i })?;
+        // A scalar that records its operations on this thread's tape runs the wake
+        // sums here (a rayon join called from outside the pool would move both) and the
+        // factoring, in values with nothing recorded, on a thread of its own.
+        let lu = if T::RECORDS {
+            std::thread::scope(|s| {
+                let lu = s.spawn(factor);
+                wake();
+                lu.join()
+            })
+            .unwrap_or(None)
+        } else {
+            rayon::join(factor, wake).0
+        };
+        let lu = lu.ok_or(SolveError::Singular { step: i })?;
         let inv_dt = T::from_f64(1.0 / self.dt_s);
         s.rhs.clear();
         for m in 0..n {
@@ -383,7 +396,7 @@ impl<T: Scalar> Simulation<T> {
         }
         match lu {
             Factors::Own(lu) => lu.solve_in_place(&mut s.rhs),
-            Factors::Values(values) => direct_solve(lat, mirror, guard, &s.pts, &values, &mut s.rhs),
+            Factors::Values(values) => direct_solve(lat, mirror, guard, &s.pts, values, &mut s.rhs),
         }
         if s.rhs.iter().any(|g| !g.value().is_finite()) {
             return Err(SolveError::NonFinite { step: i, what: "circulation" });
@@ -512,6 +525,19 @@ impl<T: Scalar> Simulation<T> {
     }
 }
 
+/// KS (Eq 34, m) of the wing's body at steps `from..=` the case's last, from the
+/// geometry alone: the values a run's history holds, without the flow.
+pub fn ks_steps<T: Scalar>(params: Params<T>, from: usize) -> Vec<(usize, T)> {
+    let sim = Simulation::start(params, Vec::new());
+    let mut f = Frame::default();
+    (from..=sim.params.time.steps)
+        .map(|i| {
+            sim.build_frame(i, &mut f);
+            (i, sim.ks_of(&f))
+        })
+        .collect()
+}
+
 /// Eq 21 for the direct method's tangents: `C1 Γ = b` in values with faer's LU, then
 /// `C1 dΓ = db − dC1 Γ` for every direction through the same factors.
 ///
@@ -521,7 +547,7 @@ impl<T: Scalar> Simulation<T> {
 /// point `m` (the same segments, images and guard core as `C1`; the kernel's tangent
 /// is the hand-derived one, and the normals' tangents come from the rings'). `lu`
 /// is [`value_factors`]'s; `rhs` holds Γ on return.
-fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, lu: &FaerLu, rhs: &mut [T]) {
+fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Points<T>, lu: FaerLu, rhs: &mut [T]) {
     let n = lat.panels();
     let mut gamma: Vec<f64> = rhs.iter().map(|b| b.value()).collect();
     lu.solve_in_place(&mut gamma);
@@ -534,24 +560,8 @@ fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Po
     vel.zeroed(n);
     add_induced_sets(&[&span, &segs], colloc, guard, &mut vel);
     // Column k of the tangent right-hand sides, column-major n x directions.
-    let dirs = T::directions();
-    let mut d = vec![0.0; n * dirs];
-    for m in 0..n {
-        let r = rhs[m] - vel.get(m).dot(lat.normal[m]);
-        for k in 0..dirs {
-            d[m + k * n] = r.tangent(k);
-        }
-    }
-    for column in d.chunks_mut(n) {
-        lu.solve_in_place(column);
-    }
-    let mut dm = vec![0.0; dirs];
-    for m in 0..n {
-        for k in 0..dirs {
-            dm[k] = d[m + k * n];
-        }
-        rhs[m] = T::from_parts(gamma[m], &dm);
-    }
+    let r: Vec<T> = (0..n).map(|m| rhs[m] - vel.get(m).dot(lat.normal[m])).collect();
+    T::direct_circulation(lu, &gamma, &r, rhs);
 }
 
 /// The factors a step solves Eq 4 with: the matrix's own, or for the direct method's

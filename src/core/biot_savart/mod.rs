@@ -766,10 +766,12 @@ fn kernel_vertices<T: Real>(
 mod lattice;
 mod matrix;
 mod mixed;
+mod reverse;
 pub use matrix::{influence_matrix, influence_matrix_by_rings};
 pub use mixed::add_induced_sets_mixed;
 mod tangent;
 mod tree;
+pub use reverse::add_induced_reverse;
 pub use tangent::add_induced_tangent;
 pub use tree::{
     AUTO_PAIRS, AUTO_RETRY, AUTO_RETRY_MAX, AUTO_WORK, AutoChoice, DEFAULT_THETA, FarField, LEAF_POINTS, LEAF_SEGMENTS,

@@ -91,14 +91,14 @@ pub fn add_induced_tangent<const N: usize>(
 /// `f = g h`, `g ∇_r1 h`, `g ∇_r2 h` and `c = r1 × r2` (formulas at
 /// [`add_induced_tangent`]); `None` where the value kernel gives no velocity
 /// (`den` not above `TINY`, a NaN included).
-struct Pair {
-    r1: [f64; 3],
-    r2: [f64; 3],
-    h: f64,
-    f: f64,
-    g1: [f64; 3],
-    g2: [f64; 3],
-    c: [f64; 3],
+pub(super) struct Pair {
+    pub(super) r1: [f64; 3],
+    pub(super) r2: [f64; 3],
+    pub(super) h: f64,
+    pub(super) f: f64,
+    pub(super) g1: [f64; 3],
+    pub(super) g2: [f64; 3],
+    pub(super) c: [f64; 3],
 }
 
 #[inline(always)]
@@ -116,7 +116,15 @@ fn pair(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core
 /// normal number, 2.2e-308 m⁶: short of it (a point within about 1e-100 of a segment's
 /// length of its end, with no core) the pair's terms are infinite or NaN.
 #[inline(always)]
-fn pair_terms(p: [f64; 3], a: [f64; 3], b: [f64; 3], r0: [f64; 3], core: f64, two_core: f64, g: f64) -> (bool, Pair) {
+pub(super) fn pair_terms(
+    p: [f64; 3],
+    a: [f64; 3],
+    b: [f64; 3],
+    r0: [f64; 3],
+    core: f64,
+    two_core: f64,
+    g: f64,
+) -> (bool, Pair) {
     let r1 = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
     let r2 = [p[0] - b[0], p[1] - b[1], p[2] - b[2]];
     let sq1 = r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2];

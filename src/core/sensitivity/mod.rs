@@ -18,8 +18,10 @@
 //! Functions: mean C_L, C_T, C_P, efficiency (Eq 10, a ratio of means) and KS at every
 //! step of the averaging window (Eq 34).
 
+pub mod reverse;
 pub mod tangent;
 
+use super::biot_savart::Method as FarMethod;
 use super::loads::Means;
 use super::params::{Mode, Params};
 use super::schedule::Schedule;
@@ -104,6 +106,12 @@ pub enum Method {
     /// step's factorised `C1` reused for all right-hand sides. Variables beyond 32 go
     /// in further runs of up to 32.
     Direct,
+    /// Reverse mode, the adjoint ([`reverse`]): one run recorded on a tape and one
+    /// backward sweep for mean C_L, C_T and C_P together, whatever the number of
+    /// variables (the efficiency by the chain rule of its ratio, KS from the geometry's
+    /// tangents). The same gradients as [`Method::Direct`] to rounding. A case whose
+    /// sums run on the tree (`biot_savart.method = "tree"`) takes the direct method.
+    Adjoint,
     /// Forward-mode dual numbers through the whole simulation.
     Dual,
     /// Central finite differences.
@@ -254,13 +262,17 @@ pub fn gradients_of(p: &Params<f64>, method: Method, vars: Vec<DesignVariable>) 
     let mut direct = p.clone();
     direct.biot_savart.method = p.biot_savart.method.for_derivatives();
     let p = &direct;
-    if method == Method::Direct {
+    if method == Method::Direct || (method == Method::Adjoint && p.biot_savart.method == FarMethod::Tree) {
         return direct_in_groups(p, vars, MAX_DIRECTIONS);
+    }
+    if method == Method::Adjoint {
+        let (base, columns) = adjoint_run(p, &vars)?;
+        return Ok(assemble(vars, base, columns));
     }
     let runs: Vec<(Outputs, Outputs)> =
         vars.par_iter()
             .map(|v| match method {
-                Method::Direct => unreachable!("handled above"),
+                Method::Direct | Method::Adjoint => unreachable!("handled above"),
                 Method::Dual => {
                     let seeded = p.map_morphing(|mode, i, &x| {
                         Dual64::new(x, if mode == v.mode && i == v.coefficient.index() { 1.0 } else { 0.0 })
@@ -302,6 +314,93 @@ fn assemble(vars: Vec<DesignVariable>, base: Outputs, columns: Vec<Outputs>) -> 
         .map(|(i, &(step, value))| (step, Function { value, gradient: columns.iter().map(|c| c.ks[i].1).collect() }))
         .collect();
     Gradients { variables: vars, cl: grad(0), ct: grad(1), cp: grad(2), efficiency: grad(3), ks }
+}
+
+/// [`Method::Adjoint`]: the values and one column per variable (per case unit).
+fn adjoint_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<Outputs>), SolveError> {
+    use super::real::Real;
+    use reverse::{Recording, Rev};
+    use std::cell::RefCell;
+    let rec = Recording::start();
+    let seeds = RefCell::new(vec![Rev::constant(0.0); vars.len()]);
+    let seeded =
+        p.map_morphing(|mode, i, &x| match vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i) {
+            Some(k) => {
+                let x = rec.input(x);
+                seeds.borrow_mut()[k] = x;
+                x
+            }
+            None => Rev::constant(x),
+        });
+    let mut sim = Simulation::new(seeded);
+    let m = sim.run()?;
+    let chord = p.wing.root_chord_m;
+    let from = p.time.average_from;
+    let base = Outputs {
+        means: [m.cl, m.ct, m.cp, m.efficiency].map(|x| x.value()),
+        ks: sim.history()[from..].iter().map(|s| (s.step, s.ks_m.value() / chord)).collect(),
+    };
+    drop(sim);
+    let Some(adj) = rec.finish([m.cl, m.ct, m.cp], &seeds.into_inner()) else {
+        // The run outgrew the tape's indices (2^32 variables), or its record has a
+        // hole: the direct method.
+        return direct_run_groups(p, vars);
+    };
+    let ks = ks_columns(p, vars);
+    let (ct, cp) = (m.ct.value(), m.cp.value());
+    let columns = vars
+        .iter()
+        .zip(adj)
+        .zip(ks)
+        .map(|((v, [dl, dt, dp]), ks)| {
+            // η = C_T / C_P, differentiated as the tangent's division is.
+            let inv = 1.0 / cp;
+            let de = (dt - ct * inv * dp) * inv;
+            Outputs { means: [dl, dt, dp, de].map(|d| d * v.scale), ks }
+        })
+        .collect();
+    Ok((base, columns))
+}
+
+/// The direct method along `vars`, as one list of columns (runs of up to 32).
+fn direct_run_groups(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<Outputs>), SolveError> {
+    let mut base = None;
+    let mut columns = Vec::with_capacity(vars.len());
+    for g in vars.chunks(MAX_DIRECTIONS) {
+        let (values, cols) = direct_run(p, g)?;
+        base.get_or_insert(values);
+        columns.extend(cols);
+    }
+    Ok((base.unwrap_or(Outputs { means: [0.0; 4], ks: Vec::new() }), columns))
+}
+
+/// KS's derivatives over the averaging window along each of `vars` (per case unit):
+/// the geometry alone in tangents, no flow.
+fn ks_columns(p: &Params<f64>, vars: &[DesignVariable]) -> Vec<Vec<(usize, f64)>> {
+    let mut out = Vec::with_capacity(vars.len());
+    for g in vars.chunks(MAX_DIRECTIONS) {
+        out.extend(match g.len() {
+            0..=4 => ks_group::<4>(p, g),
+            5..=8 => ks_group::<8>(p, g),
+            9..=16 => ks_group::<16>(p, g),
+            _ => ks_group::<MAX_DIRECTIONS>(p, g),
+        });
+    }
+    out
+}
+
+/// [`ks_columns`] for at most `N` variables.
+fn ks_group<const N: usize>(p: &Params<f64>, vars: &[DesignVariable]) -> Vec<Vec<(usize, f64)>> {
+    let seeded = p.map_morphing(|mode, i, &x| {
+        let k = vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i);
+        tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
+    });
+    let chord = p.wing.root_chord_m;
+    let ks = super::solver::ks_steps(seeded, p.time.average_from);
+    vars.iter()
+        .enumerate()
+        .map(|(k, v)| ks.iter().map(|(step, x)| (*step, x.d[k] * v.scale / chord)).collect())
+        .collect()
 }
 
 /// The per-step modal sensitivity (the content of the paper's Figs 10–12).

@@ -370,3 +370,28 @@ fn adjoint_matches_the_direct_method() {
     );
     assert_eq!(gradients(&p, Method::Adjoint).expect("adjoint"), gradients(&p, Method::Direct).expect("direct"));
 }
+
+/// Reverse mode's record is as large as `estimate::adjoint_bytes` says (what the
+/// gradient command's budget check counts): within 20 % on Table 3 row 6 at the
+/// paper's resolution (one of the three runs the estimate was fitted to) and at
+/// 8 x 12 panels, 60 steps a period (not one of them). The factors of each step's
+/// matrix are counted by the estimate; the record's numbers at 80 bytes each.
+#[test]
+fn adjoint_record_size_is_estimated() {
+    use flapwing::core::estimate::{Size, adjoint_bytes};
+    use flapwing::core::sensitivity::reverse::Recording;
+    use flapwing::core::solver::Simulation;
+    let finer = ["mesh.chordwise=8", "mesh.spanwise=12", "time.steps_per_period=60"];
+    for sets in [&[][..], &finer[..]] {
+        let p = shipped("table3-row6.toml", sets);
+        let rec = Recording::start();
+        let seeded = p.map_morphing(|_, _, &x| rec.input(x));
+        Simulation::new(seeded).run().expect("runs");
+        let s = Size::of(&p);
+        let factors = 8.0 * (s.chordwise * s.spanwise).powi(2) * s.steps;
+        let estimated = (adjoint_bytes(s) - factors) / 80.0;
+        let counted = rec.len() as f64;
+        eprintln!("{sets:?}: {counted:.3e} recorded, {estimated:.3e} estimated");
+        assert!((estimated / counted - 1.0).abs() < 0.2, "{sets:?}: {counted:.3e} recorded, {estimated:.3e} estimated");
+    }
+}

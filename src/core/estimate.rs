@@ -29,7 +29,8 @@ pub struct Size {
 /// Bytes that reverse mode's record of a run of these sizes holds
 /// ([`crate::core::sensitivity::Method::Adjoint`]): about 80 B a recorded variable
 /// (its record, value and adjoints, and the sums' records of their inputs), with
-/// about 15 variables a wake corner and step and 312 a wing node and step.
+/// about 15 variables a wake corner and step and 312 a wing node and step, and the
+/// factors of every step's influence matrix.
 /// Fitted to three recorded runs (the paper's case over 1.25 periods and 12 x 20 / 80
 /// over 0.75 and 1.25; within 10 % of their counts, docs/performance.md).
 pub fn adjoint_bytes(s: Size) -> f64 {
@@ -38,7 +39,9 @@ pub fn adjoint_bytes(s: Size) -> f64 {
     // Σ over the steps of the wake's corners (an upper bound for a wake with fixed
     // rows: its images are recorded every step, moving or not).
     let corners = cols * s.steps * (s.steps + 1.0) / 2.0;
-    80.0 * (15.0 * corners + 312.0 * nodes * s.steps)
+    // Each step's solve keeps the factors of its `C1` (8 bytes an entry).
+    let factors = 8.0 * (s.chordwise * n).powi(2) * s.steps;
+    80.0 * (15.0 * corners + 312.0 * nodes * s.steps) + factors
 }
 
 impl Size {

@@ -13,7 +13,7 @@
 use crate::case::{Case, CaseError};
 use crate::core::loads::Means;
 use crate::core::optimize::{CONSTRAINT_TOLERANCE, OptimizeError, Problem, Status, optimize_until};
-use crate::core::sensitivity::{Gradients, Method, gradients};
+use crate::core::sensitivity::{Gradients, gradients, preferred_method};
 use crate::core::solver::Simulation;
 use crate::core::solver::SolveError;
 use crate::view::scene::Frame;
@@ -480,7 +480,7 @@ impl Solver {
                 return Err(WorkerError::NoDesignVariable);
             }
             crate::budget::plan(&p, variables, 0.0, false)?;
-            gradients(&p, Method::Direct).map_err(WorkerError::Gradient)
+            gradients(&p, preferred_method(&p, variables)).map_err(WorkerError::Gradient)
         }) {
             Ok(g) => {
                 let _ = self.events.send(Event::Gradient {

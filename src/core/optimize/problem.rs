@@ -6,7 +6,7 @@ use super::{Evaluation, OptimizeError};
 use crate::core::loads::Means;
 use crate::core::params::Params;
 use crate::core::sensitivity::{
-    Coefficient, DesignVariable, Function, Gradients, Method, design_variables, gradients, values,
+    Coefficient, DesignVariable, Function, Gradients, design_variables, gradients, preferred_method, values,
 };
 use crate::core::solver::{Simulation, SolveError};
 
@@ -324,7 +324,7 @@ impl Problem {
     pub fn evaluate(&self, x: &[f64]) -> Result<Evaluation, SolveError> {
         let d = self.design_at(x);
         let params = self.params_at(x);
-        let g = gradients(&params, Method::Direct)?;
+        let g = gradients(&params, preferred_method(&params, design_variables(&params).len()))?;
         physical(&params, &g)?;
         let chain = |grad: &[f64]| -> Vec<f64> {
             self.slots

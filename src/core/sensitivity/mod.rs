@@ -121,6 +121,26 @@ pub enum Method {
     },
 }
 
+/// From this many variables on, [`preferred_method`] takes reverse mode (measured: at
+/// 14 variables the direct method is as fast or a little faster, at 28 reverse mode
+/// is 1.1–1.2x faster; docs/performance.md, "Reverse mode").
+pub const ADJOINT_FROM: usize = 20;
+
+/// The most memory reverse mode's record may take for [`preferred_method`] to choose
+/// it (bytes, [`super::estimate::adjoint_bytes`]); a larger run takes the direct
+/// method, whose memory does not grow with the run's length.
+pub const ADJOINT_MAX_BYTES: f64 = 2e9;
+
+/// The faster exact method for `variables` variables of `p`: reverse mode from
+/// [`ADJOINT_FROM`] variables on where its record fits [`ADJOINT_MAX_BYTES`] and the
+/// sums are not the tree's, else the direct method. Both give the same gradients to
+/// rounding.
+pub fn preferred_method(p: &Params<f64>, variables: usize) -> Method {
+    let tape = super::estimate::adjoint_bytes(super::estimate::Size::of(p));
+    let tree = p.biot_savart.method == FarMethod::Tree;
+    if variables >= ADJOINT_FROM && tape <= ADJOINT_MAX_BYTES && !tree { Method::Adjoint } else { Method::Direct }
+}
+
 /// A function of the design variables at one design: its value and its gradient.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Function {

@@ -351,11 +351,13 @@ fn adjoint_matches_the_direct_method() {
         ("paper-k0.75-twist.toml", &["loads.forces=\"kutta_joukowski\"", short[0], short[1]], 1e-5),
         ("paper-k0.75-spline28.toml", &[], 1e-10),
     ];
+    let mut differs = false;
     for (case, sets, tol) in cases {
         let p = shipped(case, sets);
         let adjoint = gradients(&p, Method::Adjoint).expect("adjoint run");
         let direct = gradients(&p, Method::Direct).expect("direct run");
         let w = worst(&adjoint, &direct);
+        differs |= w > 0.0;
         eprintln!("{case} {sets:?}: adjoint vs direct {w:.2e}");
         assert!(w < tol, "{case} {sets:?}: adjoint vs direct {w:.2e}");
         let (m, _) = run(p.clone());
@@ -363,6 +365,8 @@ fn adjoint_matches_the_direct_method() {
         assert_eq!(adjoint.efficiency.value.to_bits(), m.efficiency.to_bits(), "{case} {sets:?}");
         assert_eq!(adjoint.ks.len(), direct.ks.len());
     }
+    // Another order of operations (not the direct method's run behind the name).
+    assert!(differs, "every adjoint gradient equals the direct method's bit for bit");
     // On the tree the adjoint is the direct method's (its sums have no record).
     let p = shipped(
         "paper-k0.75-twist.toml",
@@ -386,11 +390,14 @@ fn adjoint_record_size_is_estimated() {
         let p = shipped("table3-row6.toml", sets);
         let rec = Recording::start();
         let seeded = p.map_morphing(|_, _, &x| rec.input(x));
-        Simulation::new(seeded).run().expect("runs");
-        let s = Size::of(&p);
-        let factors = 8.0 * (s.chordwise * s.spanwise).powi(2) * s.steps;
-        let estimated = (adjoint_bytes(s) - factors) / 80.0;
+        let m = Simulation::new(seeded).run().expect("runs");
         let counted = rec.len() as f64;
+        // The sweep is made (not refused for a hole in the record, which would send
+        // `Method::Adjoint` to the direct method).
+        assert!(rec.finish([m.cl, m.ct, m.cp], &[]).is_some(), "{sets:?}: the sweep was refused");
+        let s = Size::of(&p);
+        let factors = 16.0 * (s.chordwise * s.spanwise).powi(2) * s.steps;
+        let estimated = (adjoint_bytes(s) - factors) / 80.0;
         eprintln!("{sets:?}: {counted:.3e} recorded, {estimated:.3e} estimated");
         assert!((estimated / counted - 1.0).abs() < 0.2, "{sets:?}: {counted:.3e} recorded, {estimated:.3e} estimated");
     }

@@ -20,8 +20,9 @@ pub struct Args {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// `direct` (the direct method, Eqs 14–28: one run carrying every variable's
-    /// tangent), `dual` (forward-mode dual numbers through the whole run, one run per
-    /// variable: the reference) or `fd` (central differences).
+    /// tangent), `adjoint` (reverse mode: one recorded run and one backward sweep for
+    /// every variable), `dual` (forward-mode dual numbers through the whole run, one
+    /// run per variable: the reference) or `fd` (central differences).
     #[arg(long, default_value = "direct")]
     method: String,
     /// Finite-difference step in the variables' units (deg or chords).
@@ -74,9 +75,10 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     let total = all.len();
     let vars: Vec<_> = all.into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
     if method == Method::Adjoint {
-        // One plain run's sizes, and the record beside it.
+        // The record beside the run, and the time of about 7 tangent directions (the
+        // recorded run and its sweep take 7x a simulation at 12 x 20 / 80).
         let tape = flapwing::core::estimate::adjoint_bytes(flapwing::core::estimate::Size::of(&params));
-        super::plan_or_refuse_with(&path.display(), &params, 0, tape, budget)?;
+        super::within_budget_with(path, &params, 7, tape, budget)?;
     } else {
         let directions = if method == Method::Direct { vars.len() } else { 1 };
         within_budget(path, &params, directions, budget)?;

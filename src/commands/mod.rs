@@ -82,7 +82,18 @@ pub fn within_budget(
     directions: usize,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    let planned = plan_or_refuse(&path.display(), params, directions, budget)?;
+    within_budget_with(path, params, directions, 0.0, budget)
+}
+
+/// [`within_budget`] with `extra_bytes` kept beside the run (reverse mode's record).
+pub fn within_budget_with(
+    path: &Path,
+    params: &flapwing::core::params::Params<f64>,
+    directions: usize,
+    extra_bytes: f64,
+    budget: Budget,
+) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
+    let planned = plan_or_refuse_with(&path.display(), params, directions, extra_bytes, budget)?;
     if planned.seconds.is_some_and(|s| s > 60.0) {
         tell!("note: {}: {}", path.display(), planned.summary);
     }

@@ -2,7 +2,7 @@
 //! the best run's folder (`optimum.toml`, `iterations.csv`, the figures, `summary.json`).
 
 use super::interrupt::{self, Interrupted};
-use super::{Budget, open, within_budget};
+use super::{Budget, open};
 use anyhow::{Context, Result, bail};
 use flapwing::case::Case;
 use flapwing::case::edit::{case_at, case_at_unchecked};
@@ -60,7 +60,8 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     }
     let params = case.resolve()?;
     let variables = flapwing::core::sensitivity::design_variables(&params).len();
-    within_budget(path, &params, variables, budget)?;
+    let record = flapwing::core::sensitivity::preferred_method_bytes(&params, variables);
+    super::within_budget_with(path, &params, variables, record, budget)?;
     let run = RunDir::new(out.as_deref(), path, "-optimize", force)?;
     interrupt::polled();
     let o = optimize_case(path, &case, warm.as_ref(), max_iter, starts, run.path(), run.target())?;

@@ -82,7 +82,8 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
             }
             let params = case.resolve()?;
             let directions = if r == 1 { 0 } else { flapwing::core::sensitivity::design_variables(&params).len() };
-            super::within_budget(&path, &params, directions, budget)?;
+            let record = flapwing::core::sensitivity::preferred_method_bytes(&params, directions);
+            super::within_budget_with(&path, &params, directions, record, budget)?;
         }
     }
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;

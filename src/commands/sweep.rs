@@ -329,9 +329,9 @@ fn command_args(
         extra[k] = if extra[k].starts_with("--warm-start=") { format!("--warm-start={copy}") } else { copy };
     }
     if let Some((_, m)) = values_of(&extra, "--method").pop()
-        && !["direct", "dual", "fd"].contains(&m.as_str())
+        && !["direct", "adjoint", "dual", "fd"].contains(&m.as_str())
     {
-        bail!("{file}: args: --method {m}: not one of direct, dual, fd");
+        bail!("{file}: args: --method {m}: not one of direct, adjoint, dual, fd");
     }
     // The command's own parser, as a point will run it.
     let mut argv: Vec<String> =

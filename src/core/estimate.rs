@@ -39,8 +39,9 @@ pub fn adjoint_bytes(s: Size) -> f64 {
     // Σ over the steps of the wake's corners (an upper bound for a wake with fixed
     // rows: its images are recorded every step, moving or not).
     let corners = cols * s.steps * (s.steps + 1.0) / 2.0;
-    // Each step's solve keeps the factors of its `C1` (8 bytes an entry).
-    let factors = 8.0 * (s.chordwise * n).powi(2) * s.steps;
+    // Each step's solve keeps the factors of its `C1` (faer's L and U, two n x n
+    // matrices of 8-byte entries).
+    let factors = 16.0 * (s.chordwise * n).powi(2) * s.steps;
     80.0 * (15.0 * corners + 312.0 * nodes * s.steps) + factors
 }
 

@@ -380,9 +380,9 @@ impl<T: Scalar> Simulation<T> {
             std::thread::scope(|s| {
                 let lu = s.spawn(factor);
                 wake();
-                lu.join()
+                // A panic there is a panic here, as `rayon::join` passes it on.
+                lu.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
             })
-            .unwrap_or(None)
         } else {
             rayon::join(factor, wake).0
         };

@@ -479,7 +479,7 @@ impl Solver {
             if variables == 0 {
                 return Err(WorkerError::NoDesignVariable);
             }
-            crate::budget::plan(&p, variables, 0.0, false)?;
+            crate::budget::plan(&p, variables, crate::core::sensitivity::preferred_method_bytes(&p, variables), false)?;
             gradients(&p, preferred_method(&p, variables)).map_err(WorkerError::Gradient)
         }) {
             Ok(g) => {
@@ -502,7 +502,8 @@ impl Solver {
             match case.resolve().and_then(|p| Ok((p, case.optimize_settings()?))).map_err(WorkerError::from).and_then(
                 |(p, settings)| {
                     let variables = crate::core::sensitivity::design_variables(&p).len();
-                    crate::budget::plan(&p, variables, 0.0, false)?;
+                    let record = crate::core::sensitivity::preferred_method_bytes(&p, variables);
+                    crate::budget::plan(&p, variables, record, false)?;
                     Problem::with_settings(p, settings).map_err(WorkerError::from)
                 },
             ) {

@@ -2,7 +2,7 @@
 //! the morphing schedules (paper Sec. III).
 //!
 //! The design variables (Eq 33: a sinusoid's amplitude and phase, a periodic
-//! spline's knots) and three ways to differentiate the whole free-wake time march
+//! spline's knots) and four ways to differentiate the whole free-wake time march
 //! through the same code path as the simulation:
 //! - [`Method::Direct`]: the direct method of Eqs 14–28 ([`tangent`]): one run carries
 //!   the derivatives along every design variable (the modal chain rule applied first,
@@ -10,6 +10,10 @@
 //!   hand-derived Biot–Savart derivatives and the step's factorised `C1` reused for
 //!   every right-hand side (Eq 21); [`modal_sensitivity`] seeds one step per
 //!   direction instead (Eq 14's dG/dx^j, Figs 10–12);
+//! - [`Method::Adjoint`]: reverse mode ([`reverse`]): one run recorded on a tape and
+//!   one backward sweep for mean C_L, C_T and C_P along every variable at once, with
+//!   the hand-derived adjoint of each Biot–Savart pair and the transposed solve of
+//!   Eq 21 ([`preferred_method`] says which of it and the direct method is faster);
 //! - [`Method::Dual`]: forward-mode dual numbers, one derivative direction per run
 //!   ([`crate::core::real::Real`] for `num_dual::Dual64`), no hand-derived part: the
 //!   reference the direct method is tested against (1e-10);
@@ -127,9 +131,11 @@ pub enum Method {
 pub const ADJOINT_FROM: usize = 20;
 
 /// The most memory reverse mode's record may take for [`preferred_method`] to choose
-/// it (bytes, [`super::estimate::adjoint_bytes`]); a larger run takes the direct
-/// method, whose memory does not grow with the run's length.
-pub const ADJOINT_MAX_BYTES: f64 = 2e9;
+/// it (bytes, [`super::estimate::adjoint_bytes`]; Table 3 row 6 at 12 x 20 / 80 over
+/// 1.25 periods needs 0.85 GB); a larger run takes the direct method, whose memory
+/// does not grow with the run's length. The commands count the record in their
+/// budget checks ([`preferred_method_bytes`]).
+pub const ADJOINT_MAX_BYTES: f64 = 1e9;
 
 /// The faster exact method for `variables` variables of `p`: reverse mode from
 /// [`ADJOINT_FROM`] variables on where its record fits [`ADJOINT_MAX_BYTES`] and the
@@ -139,6 +145,16 @@ pub fn preferred_method(p: &Params<f64>, variables: usize) -> Method {
     let tape = super::estimate::adjoint_bytes(super::estimate::Size::of(p));
     let tree = p.biot_savart.method == FarMethod::Tree;
     if variables >= ADJOINT_FROM && tape <= ADJOINT_MAX_BYTES && !tree { Method::Adjoint } else { Method::Direct }
+}
+
+/// The memory (bytes) that [`preferred_method`]'s choice keeps beside a run of `p`:
+/// reverse mode's record, or nothing for the direct method (whose tangents the
+/// estimate's directions count).
+pub fn preferred_method_bytes(p: &Params<f64>, variables: usize) -> f64 {
+    match preferred_method(p, variables) {
+        Method::Adjoint => super::estimate::adjoint_bytes(super::estimate::Size::of(p)),
+        _ => 0.0,
+    }
 }
 
 /// A function of the design variables at one design: its value and its gradient.

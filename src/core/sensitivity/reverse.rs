@@ -140,10 +140,12 @@ pub(crate) fn with_tape<R>(f: impl FnOnce(&mut Tape) -> R) -> R {
 }
 
 /// A recording on this thread; [`Recording::finish`] ends it (dropping it ends it too).
+/// It stays on the thread that started it (not `Send`): its tape is that thread's.
 pub struct Recording {
     depth: usize,
     /// [`ORPHANS`] when it started.
     orphans: usize,
+    _thread: std::marker::PhantomData<*const ()>,
 }
 
 impl Recording {
@@ -153,21 +155,32 @@ impl Recording {
             tapes.push(Tape::default());
             tapes.len()
         });
-        Self { depth, orphans: ORPHANS.load(std::sync::atomic::Ordering::Relaxed) }
+        Self { depth, orphans: ORPHANS.load(std::sync::atomic::Ordering::Relaxed), _thread: std::marker::PhantomData }
     }
-    /// A design variable of value `v`.
+    /// A design variable of value `v`, on this recording (while a recording started
+    /// after it is open, the variable is a constant and this recording's sweep is
+    /// refused: its inputs would be on the other's tape).
     pub fn input(&self, v: f64) -> Rev {
+        if TAPES.with_borrow(|tapes| tapes.len()) != self.depth {
+            ORPHANS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            return Rev::constant(v);
+        }
         Rev { v, i: with_tape(|t| t.push(Op::Leaf, v)) }
     }
     /// End the recording and sweep it back from `outputs` (one seed per function):
     /// the adjoints of `inputs`, or `None` if the run outgrew the tape's indices or an
     /// operation ran where no recording was.
     pub fn finish(self, outputs: [Rev; FUNCTIONS], inputs: &[Rev]) -> Option<Vec<Adjoint>> {
-        let tape = self.take();
+        let tape = self.take()?;
         if tape.full || ORPHANS.load(std::sync::atomic::Ordering::Relaxed) != self.orphans {
             return None;
         }
-        let mut adj = vec![[0.0; FUNCTIONS]; tape.ops.len()];
+        let n = tape.ops.len();
+        // Numbers of another tape (or none) cannot be swept here.
+        if outputs.iter().chain(inputs).any(|x| x.i != CONSTANT && x.i as usize >= n) {
+            return None;
+        }
+        let mut adj = vec![[0.0; FUNCTIONS]; n];
         for (k, out) in outputs.iter().enumerate() {
             if out.i != CONSTANT {
                 adj[out.i as usize][k] += 1.0;
@@ -176,11 +189,15 @@ impl Recording {
         sweep(&tape, &mut adj);
         Some(inputs.iter().map(|x| if x.i == CONSTANT { [0.0; FUNCTIONS] } else { adj[x.i as usize] }).collect())
     }
-    fn take(&self) -> Tape {
+    /// This recording's tape, if it is the innermost one (recordings end in the
+    /// opposite order to their starts; a later one left open is dropped with it).
+    fn take(&self) -> Option<Tape> {
         TAPES.with_borrow_mut(|tapes| {
-            debug_assert_eq!(tapes.len(), self.depth, "recordings ended out of order");
+            if tapes.len() < self.depth {
+                return None;
+            }
             tapes.truncate(self.depth);
-            tapes.pop().unwrap_or_default()
+            tapes.pop()
         })
     }
     /// Variables recorded so far.
@@ -195,7 +212,7 @@ impl Recording {
 
 impl Drop for Recording {
     fn drop(&mut self) {
-        TAPES.with_borrow_mut(|tapes| tapes.truncate(self.depth - 1));
+        TAPES.with_borrow_mut(|tapes| tapes.truncate(self.depth.saturating_sub(1)));
     }
 }
 

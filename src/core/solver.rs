@@ -559,7 +559,6 @@ fn direct_solve<T: Scalar>(lat: &Lattice<T>, mirror: bool, guard: T, colloc: &Po
     let mut vel = Velocities::default();
     vel.zeroed(n);
     add_induced_sets(&[&span, &segs], colloc, guard, &mut vel);
-    // Column k of the tangent right-hand sides, column-major n x directions.
     let r: Vec<T> = (0..n).map(|m| rhs[m] - vel.get(m).dot(lat.normal[m])).collect();
     T::direct_circulation(lu, &gamma, &r, rhs);
 }

@@ -217,6 +217,14 @@ fn outputs<T: super::solver::Scalar>(p: Params<T>, pick: impl Fn(T) -> f64) -> R
 /// The most directions one direct run carries.
 pub const MAX_DIRECTIONS: usize = 32;
 
+/// `p` in tangents of width `N`, direction `k` seeded at `vars[k]`'s coefficient.
+fn seeded_tangents<const N: usize>(p: &Params<f64>, vars: &[DesignVariable]) -> Params<tangent::Tangent<N>> {
+    p.map_morphing(|mode, i, &x| {
+        let k = vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i);
+        tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
+    })
+}
+
 /// One direct run seeded with `vars` (at most `N`): the values and one column per
 /// variable (per case unit).
 fn direct_columns<const N: usize>(
@@ -224,12 +232,8 @@ fn direct_columns<const N: usize>(
     vars: &[DesignVariable],
 ) -> Result<(Outputs, Vec<Outputs>), SolveError> {
     debug_assert!(vars.len() <= N);
-    let seeded = p.map_morphing(|mode, i, &x| {
-        let k = vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i);
-        tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
-    });
     let chord = p.wing.root_chord_m;
-    let mut sim = Simulation::new(seeded);
+    let mut sim = Simulation::new(seeded_tangents::<N>(p, vars));
     let m = sim.run()?;
     let window = &sim.history()[p.time.average_from..];
     let collect = |f: &dyn Fn(tangent::Tangent<N>) -> f64| Outputs {
@@ -302,8 +306,7 @@ pub fn gradients_of(p: &Params<f64>, method: Method, vars: Vec<DesignVariable>) 
         return direct_in_groups(p, vars, MAX_DIRECTIONS);
     }
     if method == Method::Adjoint {
-        let (base, columns) = adjoint_run(p, &vars)?;
-        return Ok(assemble(vars, base, columns));
+        return adjoint_gradients(p, vars);
     }
     let runs: Vec<(Outputs, Outputs)> =
         vars.par_iter()
@@ -352,8 +355,8 @@ fn assemble(vars: Vec<DesignVariable>, base: Outputs, columns: Vec<Outputs>) -> 
     Gradients { variables: vars, cl: grad(0), ct: grad(1), cp: grad(2), efficiency: grad(3), ks }
 }
 
-/// [`Method::Adjoint`]: the values and one column per variable (per case unit).
-fn adjoint_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<Outputs>), SolveError> {
+/// [`Method::Adjoint`] along `vars`.
+fn adjoint_gradients(p: &Params<f64>, vars: Vec<DesignVariable>) -> Result<Gradients, SolveError> {
     use super::real::Real;
     use reverse::{Recording, Rev};
     use std::cell::RefCell;
@@ -380,9 +383,9 @@ fn adjoint_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec
     let Some(adj) = rec.finish([m.cl, m.ct, m.cp], &seeds.into_inner()) else {
         // The run outgrew the tape's indices (2^32 variables), or its record has a
         // hole: the direct method.
-        return direct_run_groups(p, vars);
+        return direct_in_groups(p, vars, MAX_DIRECTIONS);
     };
-    let ks = ks_columns(p, vars);
+    let ks = ks_columns(p, &vars);
     let (ct, cp) = (m.ct.value(), m.cp.value());
     let columns = vars
         .iter()
@@ -395,19 +398,7 @@ fn adjoint_run(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec
             Outputs { means: [dl, dt, dp, de].map(|d| d * v.scale), ks }
         })
         .collect();
-    Ok((base, columns))
-}
-
-/// The direct method along `vars`, as one list of columns (runs of up to 32).
-fn direct_run_groups(p: &Params<f64>, vars: &[DesignVariable]) -> Result<(Outputs, Vec<Outputs>), SolveError> {
-    let mut base = None;
-    let mut columns = Vec::with_capacity(vars.len());
-    for g in vars.chunks(MAX_DIRECTIONS) {
-        let (values, cols) = direct_run(p, g)?;
-        base.get_or_insert(values);
-        columns.extend(cols);
-    }
-    Ok((base.unwrap_or(Outputs { means: [0.0; 4], ks: Vec::new() }), columns))
+    Ok(assemble(vars, base, columns))
 }
 
 /// KS's derivatives over the averaging window along each of `vars` (per case unit):
@@ -427,12 +418,8 @@ fn ks_columns(p: &Params<f64>, vars: &[DesignVariable]) -> Vec<Vec<(usize, f64)>
 
 /// [`ks_columns`] for at most `N` variables.
 fn ks_group<const N: usize>(p: &Params<f64>, vars: &[DesignVariable]) -> Vec<Vec<(usize, f64)>> {
-    let seeded = p.map_morphing(|mode, i, &x| {
-        let k = vars.iter().position(|v| v.mode == mode && v.coefficient.index() == i);
-        tangent::Tangent::<N>::seeded(x, k.unwrap_or(N))
-    });
     let chord = p.wing.root_chord_m;
-    let ks = super::solver::ks_steps(seeded, p.time.average_from);
+    let ks = super::solver::ks_steps(seeded_tangents::<N>(p, vars), p.time.average_from);
     vars.iter()
         .enumerate()
         .map(|(k, v)| ks.iter().map(|(step, x)| (*step, x.d[k] * v.scale / chord)).collect())

@@ -3,7 +3,8 @@
 //! simulation of the same case, the dual-number reference, and where the direct
 //! method's time goes: the Biot–Savart kernel with its hand-derived derivatives at
 //! 2, 4, 16 and 32 tangent directions against the value kernel on the same pairs, and
-//! on a wake-sized lattice summed per vertex against per segment.
+//! on a wake-sized lattice summed per vertex against per segment; reverse mode's sum
+//! and its backward sweep on the same lattices (`kernel_adjoint_wake_rows`).
 //!
 //! And whole optimizations with their simulation counts (`optimize_row`).
 //!
@@ -178,6 +179,48 @@ fn kernel_tangent_wake_rows(b: divan::Bencher, rows: usize) {
         out.zeroed(pts.len());
         add_induced_tangent(&sets, &pts, 1e-6, &mut out);
         divan::black_box(out.u[0].d[0])
+    });
+}
+
+/// Reverse mode's sum on the same lattices (the f64 sum and its record, then the
+/// backward sweep of three functions of the velocities): the time per segment–point
+/// pair of a roll-up's adjoint.
+#[divan::bench(args = [50, 100], sample_count = 20)]
+fn kernel_adjoint_wake_rows(b: divan::Bencher, rows: usize) {
+    use flapwing::core::biot_savart::add_induced_reverse;
+    use flapwing::core::lattice::push_lattice_segments;
+    use flapwing::core::sensitivity::reverse::{Recording, Rev};
+    let cols = 11;
+    let corners: Vec<Vec3<f64>> = (0..rows * cols)
+        .map(|k| {
+            let (i, j) = ((k / cols) as f64, (k % cols) as f64);
+            Vec3::new(0.1 * i, 0.3 * j + 0.01 * i, 0.1 * (0.3 * i).sin())
+        })
+        .collect();
+    let gamma: Vec<f64> = (0..(rows - 1) * (cols - 1)).map(|k| (0.1 * k as f64).cos()).collect();
+    let pairs = corners.len() * 2 * (rows * (cols - 1) + (rows - 1) * cols);
+    b.counter(divan::counter::ItemsCount::new(pairs)).bench_local(|| {
+        let rec = Recording::start();
+        let c: Vec<Vec3<Rev>> =
+            corners.iter().map(|p| Vec3::new(rec.input(p.x), rec.input(p.y), rec.input(p.z))).collect();
+        let g: Vec<Rev> = gamma.iter().map(|&x| rec.input(x)).collect();
+        let (mut span, mut chord) = (Segments::new(), Segments::new());
+        push_lattice_segments(&c, &g, rows, cols, true, Some(&mut span), Some(&mut chord));
+        let mut pts = Points::default();
+        for &p in &c {
+            pts.push(p);
+        }
+        let mut out = Velocities::default();
+        out.zeroed(pts.len());
+        add_induced_reverse(&[&span, &chord], &pts, 1e-6, &mut out);
+        let (mut l, mut t, mut p) = (Rev::constant(0.0), Rev::constant(0.0), Rev::constant(0.0));
+        for k in 0..pts.len() {
+            let w = Rev::constant((k as f64).sin());
+            l += out.w[k] * w;
+            t += out.u[k];
+            p += out.v[k] * w + out.w[k];
+        }
+        divan::black_box(rec.finish([l, t, p], &g).expect("sweeps"))
     });
 }
 

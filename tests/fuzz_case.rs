@@ -58,6 +58,7 @@ const KEYS: &[&str] = &[
     "optimize.min_lift",
     "optimize.twist1_bound_deg",
     "optimize.sinusoids",
+    "optimize.ftol_rel",
     "title",
     "nonsense",
     "wing.nonsense",

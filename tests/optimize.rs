@@ -127,6 +127,46 @@ fn the_optimize_section_sets_variables_bounds_and_constraints() {
     assert!(err.contains("row4.toml") && err.contains("optimize.sinusoids"), "{err}");
 }
 
+/// `optimize.ftol_rel` is SLSQP's stopping tolerance on η: from the same start a
+/// looser one stops after fewer gradient runs, at an η within a few times that
+/// tolerance of the tight optimum (SLSQP's steps shrink faster than linearly near the
+/// end, so what a stop leaves is of the order of the last step's gain). Table 3 row 4
+/// on the coarse lattice, in this test's first run: 1e-7 took 13 iterations and 14
+/// gradient runs, 1e-3 11 and 12 (the test stops only at steps feasible within the
+/// constraint tolerance), both at η = 0.41556. Values outside (0, 1) are refused with
+/// the key named.
+#[test]
+fn a_looser_tolerance_stops_sooner() {
+    use flapwing::case::Case;
+    use flapwing::core::optimize::Status;
+    let text = std::fs::read_to_string(format!("{}/assets/cases/table3-row4.toml", env!("CARGO_MANIFEST_DIR")))
+        .expect("shipped case");
+    let run = |ftol: &str| {
+        let mut sets: Vec<String> = COARSE.iter().map(|s| s.to_string()).collect();
+        sets.push(format!("optimize.ftol_rel={ftol}"));
+        let case = Case::from_toml_str(&text, "row4.toml", &sets).expect("valid");
+        let problem =
+            Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
+                .expect("problem");
+        let outcome = optimize(&problem, &problem.start(), 40, &mut |_| {});
+        let best = outcome.history[outcome.best.expect("a feasible design")].efficiency();
+        (outcome, best)
+    };
+    let (tight, tight_eta) = run("1e-7");
+    let (loose, loose_eta) = run("1e-3");
+    assert!(matches!(tight.status, Status::Converged(_)) && matches!(loose.status, Status::Converged(_)));
+    assert!(loose.gradients < tight.gradients, "{} gradient runs against {}", loose.gradients, tight.gradients);
+    // Within five times the loose tolerance of the tight optimum (the reason above);
+    // above it by no more than the constraint tolerance's worth of η.
+    assert!(loose_eta <= tight_eta * (1.0 + 1e-6), "{loose_eta} above the tight optimum {tight_eta}");
+    assert!(loose_eta > tight_eta * (1.0 - 5e-3), "{loose_eta} against {tight_eta}");
+    for (set, value) in [("optimize.ftol_rel", "0"), ("optimize.ftol_rel", "1.5"), ("optimize.xtol_rel", "-1e-4")] {
+        let err =
+            Case::from_toml_str(&text, "row4.toml", &[format!("{set}={value}")]).expect_err("refused").to_string();
+        assert!(err.contains("row4.toml") && err.contains(set) && err.contains("between 0 and 1"), "{err}");
+    }
+}
+
 /// The first bending mode moves the tip by its amplitude (B1 = s²), so Table 1's
 /// bend1 bound of 0.7c is the KS limit w_max = 0.7c (Eq 34): the paper's "intermediate
 /// time steps [of a spline] will be limited by the KS function" needs that. At 0.7c

@@ -349,6 +349,11 @@ pub struct OptimizeCase {
     /// A sinusoid's variables: `"sin_cos"` (`a sin ωt + b cos ωt`, `a² + b² ≤ bound²`)
     /// or `"amplitude_phase"`.
     pub sinusoids: Sinusoids,
+    /// SLSQP stops when η moves by less than this, relative, between accepted steps.
+    pub ftol_rel: f64,
+    /// SLSQP stops when the variables (scaled by their bounds) move by less than this,
+    /// relative, between accepted steps.
+    pub xtol_rel: f64,
 }
 
 /// How `[optimize]` makes a sinusoid's variables.
@@ -378,6 +383,8 @@ impl Default for OptimizeCase {
             min_thrust: LimitCase::default(),
             deflection: true,
             sinusoids: Sinusoids::SinCos,
+            ftol_rel: crate::core::optimize::FTOL_REL,
+            xtol_rel: crate::core::optimize::XTOL_REL,
         }
     }
 }

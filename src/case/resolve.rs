@@ -36,6 +36,11 @@ impl Case {
             _ => Err(v.err(key, "must be \"baseline\", \"none\" or a number")),
         };
         let sin_cos = o.sinusoids == Sinusoids::SinCos;
+        for (key, tol) in [("optimize.ftol_rel", o.ftol_rel), ("optimize.xtol_rel", o.xtol_rel)] {
+            if !(tol > 0.0 && tol < 1.0) {
+                return Err(v.err(key, &format!("must lie between 0 and 1 (a relative tolerance), got {tol:?}")));
+            }
+        }
         Ok(Settings {
             free: (!o.variables.is_empty()).then(|| o.variables.clone()),
             bounds,
@@ -43,6 +48,8 @@ impl Case {
             thrust: limit("optimize.min_thrust", &o.min_thrust)?,
             deflection: o.deflection,
             sin_cos,
+            ftol_rel: o.ftol_rel,
+            xtol_rel: o.xtol_rel,
         })
     }
 

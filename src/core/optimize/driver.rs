@@ -74,7 +74,7 @@ fn run(
             steps: Steps::default(),
             failures: Vec::new(),
             last_full_step: None,
-            test: Convergence::new(per),
+            test: Convergence::new(per, problem.settings.ftol_rel, problem.settings.xtol_rel),
             constraints: None,
         }),
         scale,
@@ -89,7 +89,8 @@ fn run(
     // tolerance is 0) and its relative x test never fires (its x weights are 0);
     // `Convergence` runs NLopt's tests with the tolerance. Passing ftol here too keeps
     // NLopt's behaviour at a roundoff-limited end.
-    let tolerances = slsqp::StopTols { ftol_rel: FTOL_REL, xtol_rel: XTOL_REL, ..slsqp::StopTols::default() };
+    let (ftol_rel, xtol_rel) = (problem.settings.ftol_rel, problem.settings.xtol_rel);
+    let tolerances = slsqp::StopTols { ftol_rel, xtol_rel, ..slsqp::StopTols::default() };
     // NLopt reads a limit of 0 as none; at least the start is evaluated.
     let limit = max_evals.max(1) as usize;
     let result = slsqp::minimize(objective, &y0, &bounds, &cons, (), limit, Some(tolerances));
@@ -217,11 +218,6 @@ impl Driver<'_, '_> {
     }
 }
 
-/// SLSQP's relative tolerance on the objective between accepted steps.
-const FTOL_REL: f64 = 1e-7;
-/// SLSQP's relative tolerance on the (scaled) variables between accepted steps.
-const XTOL_REL: f64 = 1e-4;
-
 /// Why the bounds or the start cannot be handed to SLSQP (the crate panics on
 /// mismatched lengths): every bound finite and ordered, the start within them.
 fn check_setup(bounds: &[(f64, f64)], y0: &[f64]) -> Result<(), String> {
@@ -257,13 +253,17 @@ impl Outcome {
 /// NLopt's convergence test (`nlopt_slsqp` in `slsqp.c`, NLopt 2.9–2.10) with the
 /// constraint tolerance: at each accepted step that is feasible within
 /// [`CONSTRAINT_TOLERANCE`] and follows another accepted step, converged when the
-/// objective moved by less than [`FTOL_REL`] relative (`|Δf| < ftol (|f| + |f_prev|)/2`,
-/// or no change), else when the scaled variables moved by less than [`XTOL_REL`] of
+/// objective moved by less than `ftol` relative (`|Δf| < ftol (|f| + |f_prev|)/2`, or
+/// no change; [`Settings::ftol_rel`](super::Settings::ftol_rel)), else when the scaled
+/// variables moved by less than `xtol` ([`Settings::xtol_rel`](super::Settings::xtol_rel)) of
 /// their size in the L1 norm. Once converged, SLSQP is answered no more points.
 #[derive(Debug)]
 struct Convergence {
     /// The objective's factor (1/|η_baseline|).
     per: f64,
+    /// The relative tolerances on the objective and on the scaled variables.
+    ftol: f64,
+    xtol: f64,
     /// The last accepted step: objective and scaled variables.
     previous: Option<(f64, Vec<f64>)>,
     /// Why it ended (NLopt's names), once it has.
@@ -271,8 +271,8 @@ struct Convergence {
 }
 
 impl Convergence {
-    fn new(per: f64) -> Self {
-        Self { per, previous: None, ended: None }
+    fn new(per: f64, ftol: f64, xtol: f64) -> Self {
+        Self { per, ftol, xtol, previous: None, ended: None }
     }
 
     /// Take `e` as an accepted step; whether that ends the optimization.
@@ -286,9 +286,9 @@ impl Convergence {
             let df = (f - f_prev).abs();
             let dy: f64 = y.iter().zip(y_prev).map(|(a, b)| (a - b).abs()).sum();
             let size: f64 = y.iter().map(|a| a.abs()).sum();
-            if df < FTOL_REL * (f.abs() + f_prev.abs()) * 0.5 || f == *f_prev {
+            if df < self.ftol * (f.abs() + f_prev.abs()) * 0.5 || f == *f_prev {
                 self.ended = Some("FtolReached");
-            } else if dy < XTOL_REL * size {
+            } else if dy < self.xtol * size {
                 self.ended = Some("XtolReached");
             }
         }

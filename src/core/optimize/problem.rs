@@ -69,6 +69,12 @@ impl Limit {
     }
 }
 
+/// The default of [`Settings::ftol_rel`]: tight against the means' roundoff, so that
+/// the paper's tables reach their optima to every printed digit.
+pub const FTOL_REL: f64 = 1e-7;
+/// The default of [`Settings::xtol_rel`].
+pub const XTOL_REL: f64 = 1e-4;
+
 /// The optimization section of a case (`[optimize]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
@@ -86,6 +92,12 @@ pub struct Settings {
     /// of amplitude and phase (the phase of a small amplitude is ill-conditioned, and
     /// its derivative vanishes at zero amplitude).
     pub sin_cos: bool,
+    /// SLSQP stops when the objective moves by less than this, relative, between
+    /// accepted steps (NLopt's `ftol_rel`).
+    pub ftol_rel: f64,
+    /// SLSQP stops when the scaled variables move by less than this, relative, between
+    /// accepted steps (NLopt's `xtol_rel`).
+    pub xtol_rel: f64,
 }
 
 impl Default for Settings {
@@ -99,6 +111,8 @@ impl Default for Settings {
             thrust: Limit::Baseline,
             deflection: true,
             sin_cos: true,
+            ftol_rel: FTOL_REL,
+            xtol_rel: XTOL_REL,
         }
     }
 }

@@ -182,9 +182,11 @@ fn kernel_tangent_wake_rows(b: divan::Bencher, rows: usize) {
     });
 }
 
-/// Reverse mode's sum on the same lattices (the f64 sum and its record, then the
-/// backward sweep of three functions of the velocities): the time per segment–point
-/// pair of a roll-up's adjoint.
+/// Reverse mode's sum on lattices of 11 corners across and 50 and 100 rows with their
+/// images (the f64 sum and its record, then the backward sweep of three functions of
+/// the velocities; the loop also records the inputs and builds the sets, work that
+/// grows with the segments only): the time per segment–point pair of a roll-up's
+/// adjoint.
 #[divan::bench(args = [50, 100], sample_count = 20)]
 fn kernel_adjoint_wake_rows(b: divan::Bencher, rows: usize) {
     use flapwing::core::biot_savart::add_induced_reverse;
@@ -198,7 +200,9 @@ fn kernel_adjoint_wake_rows(b: divan::Bencher, rows: usize) {
         })
         .collect();
     let gamma: Vec<f64> = (0..(rows - 1) * (cols - 1)).map(|k| (0.1 * k as f64).cos()).collect();
-    let pairs = corners.len() * 2 * (rows * (cols - 1) + (rows - 1) * cols);
+    // The mirror images double the lattice's edges (as the run's sums count them).
+    let edges = rows * (cols - 1) + (rows - 1) * cols;
+    let pairs = corners.len() * 2 * edges;
     b.counter(divan::counter::ItemsCount::new(pairs)).bench_local(|| {
         let rec = Recording::start();
         let c: Vec<Vec3<Rev>> =
@@ -210,6 +214,7 @@ fn kernel_adjoint_wake_rows(b: divan::Bencher, rows: usize) {
         for &p in &c {
             pts.push(p);
         }
+        assert_eq!(span.len() + chord.len(), 2 * edges);
         let mut out = Velocities::default();
         out.zeroed(pts.len());
         add_induced_reverse(&[&span, &chord], &pts, 1e-6, &mut out);

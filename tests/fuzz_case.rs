@@ -59,6 +59,7 @@ const KEYS: &[&str] = &[
     "optimize.twist1_bound_deg",
     "optimize.sinusoids",
     "optimize.ftol_rel",
+    "optimize.xtol_rel",
     "title",
     "nonsense",
     "wing.nonsense",

@@ -127,23 +127,24 @@ fn the_optimize_section_sets_variables_bounds_and_constraints() {
     assert!(err.contains("row4.toml") && err.contains("optimize.sinusoids"), "{err}");
 }
 
-/// `optimize.ftol_rel` is SLSQP's stopping tolerance on η: from the same start a
-/// looser one stops after fewer gradient runs, at an η within a few times that
-/// tolerance of the tight optimum (SLSQP's steps shrink faster than linearly near the
-/// end, so what a stop leaves is of the order of the last step's gain). Table 3 row 4
-/// on the coarse lattice, in this test's first run: 1e-7 took 13 iterations and 14
-/// gradient runs, 1e-3 11 and 12 (the test stops only at steps feasible within the
-/// constraint tolerance), both at η = 0.41556. Values outside (0, 1) are refused with
-/// the key named.
+/// `optimize.ftol_rel` and `optimize.xtol_rel` are SLSQP's stopping tolerances: they
+/// only decide when it stops (the crate's own accuracy is fixed; the tolerances enter
+/// its stop tests and ours), so a looser one takes the same points, bit for bit, and
+/// stops sooner. Table 3 row 4 on the coarse lattice, in this test's first run:
+/// `ftol_rel` 1e-7 (the default) took 13 iterations and 14 gradient runs, 1e-3 11 and
+/// 12, both at η = 0.41556; 1e-3 saves only two runs because the stop test runs only
+/// at accepted steps feasible within the constraint tolerance, and the steps before
+/// were not. `xtol_rel` = 0.5 stops at the first feasible step that follows another
+/// accepted one. Values outside (0, 1) and NaN are refused with the key named.
 #[test]
-fn a_looser_tolerance_stops_sooner() {
+fn a_looser_tolerance_stops_sooner_on_the_same_path() {
     use flapwing::case::Case;
     use flapwing::core::optimize::Status;
     let text = std::fs::read_to_string(format!("{}/assets/cases/table3-row4.toml", env!("CARGO_MANIFEST_DIR")))
         .expect("shipped case");
-    let run = |ftol: &str| {
+    let run = |set: &str| {
         let mut sets: Vec<String> = COARSE.iter().map(|s| s.to_string()).collect();
-        sets.push(format!("optimize.ftol_rel={ftol}"));
+        sets.push(set.to_string());
         let case = Case::from_toml_str(&text, "row4.toml", &sets).expect("valid");
         let problem =
             Problem::with_settings(case.resolve().expect("resolves"), case.optimize_settings().expect("settings"))
@@ -152,18 +153,42 @@ fn a_looser_tolerance_stops_sooner() {
         let best = outcome.history[outcome.best.expect("a feasible design")].efficiency();
         (outcome, best)
     };
-    let (tight, tight_eta) = run("1e-7");
-    let (loose, loose_eta) = run("1e-3");
-    assert!(matches!(tight.status, Status::Converged(_)) && matches!(loose.status, Status::Converged(_)));
-    assert!(loose.gradients < tight.gradients, "{} gradient runs against {}", loose.gradients, tight.gradients);
-    // Within five times the loose tolerance of the tight optimum (the reason above);
-    // above it by no more than the constraint tolerance's worth of η.
-    assert!(loose_eta <= tight_eta * (1.0 + 1e-6), "{loose_eta} above the tight optimum {tight_eta}");
-    assert!(loose_eta > tight_eta * (1.0 - 5e-3), "{loose_eta} against {tight_eta}");
-    for (set, value) in [("optimize.ftol_rel", "0"), ("optimize.ftol_rel", "1.5"), ("optimize.xtol_rel", "-1e-4")] {
+    let (tight, tight_eta) = run("optimize.ftol_rel=1e-7");
+    let converged = |o: &flapwing::core::optimize::Outcome, why: &str| {
+        assert!(matches!(&o.status, Status::Converged(w) if w == why), "{:?}, not {why}", o.status);
+    };
+    converged(&tight, "FtolReached");
+    for (set, why) in [("optimize.ftol_rel=1e-3", "FtolReached"), ("optimize.xtol_rel=0.5", "XtolReached")] {
+        let (loose, loose_eta) = run(set);
+        converged(&loose, why);
+        assert!(
+            loose.gradients < tight.gradients,
+            "{set}: {} gradient runs against {}",
+            loose.gradients,
+            tight.gradients
+        );
+        assert!(loose.history.len() < tight.history.len(), "{set}");
+        for (k, (a, b)) in loose.history.iter().zip(&tight.history).enumerate() {
+            assert_eq!(a.x, b.x, "{set}: point {k} left the tight run's path");
+        }
+        // The best of the first points of the tight run's history.
+        assert!(loose_eta <= tight_eta, "{set}: {loose_eta} above the tight optimum {tight_eta}");
+        if why == "FtolReached" {
+            // What a stop leaves is of the order of the last step's gain (SLSQP's steps
+            // shrink faster than linearly near the end): within five times 1e-3.
+            assert!(loose_eta > tight_eta * (1.0 - 5e-3), "{set}: {loose_eta} against {tight_eta}");
+        }
+    }
+    for (key, value) in [
+        ("optimize.ftol_rel", "0"),
+        ("optimize.ftol_rel", "1.5"),
+        ("optimize.ftol_rel", "nan"),
+        ("optimize.xtol_rel", "1"),
+        ("optimize.xtol_rel", "-1e-4"),
+    ] {
         let err =
-            Case::from_toml_str(&text, "row4.toml", &[format!("{set}={value}")]).expect_err("refused").to_string();
-        assert!(err.contains("row4.toml") && err.contains(set) && err.contains("between 0 and 1"), "{err}");
+            Case::from_toml_str(&text, "row4.toml", &[format!("{key}={value}")]).expect_err("refused").to_string();
+        assert!(err.contains("row4.toml") && err.contains(key) && err.contains("between 0 and 1"), "{err}");
     }
 }
 

@@ -350,10 +350,22 @@ pub struct OptimizeCase {
     /// or `"amplitude_phase"`.
     pub sinusoids: Sinusoids,
     /// SLSQP stops when η moves by less than this, relative, between accepted steps.
+    /// (Written out only where it is not the default, so that a case written before
+    /// the key existed reads back as the same text: a sweep resumes over it.)
+    #[serde(skip_serializing_if = "is_default_ftol")]
     pub ftol_rel: f64,
     /// SLSQP stops when the variables (scaled by their bounds) move by less than this,
-    /// relative, between accepted steps.
+    /// relative, between accepted steps (written out as `ftol_rel` is).
+    #[serde(skip_serializing_if = "is_default_xtol")]
     pub xtol_rel: f64,
+}
+
+fn is_default_ftol(x: &f64) -> bool {
+    *x == crate::core::optimize::FTOL_REL
+}
+
+fn is_default_xtol(x: &f64) -> bool {
+    *x == crate::core::optimize::XTOL_REL
 }
 
 /// How `[optimize]` makes a sinusoid's variables.
@@ -616,6 +628,21 @@ mod tests {
         let c = Case::from_toml_str(MIN, "t.toml", &["morphing.bend1.knots_chords=[0.1,0.2,0.0,-0.1,0,0,0]".into()])
             .expect("valid");
         let again = Case::from_toml_str(&c.to_toml_string(), "again.toml", &[]).expect("round trip");
+        assert_eq!(c, again);
+    }
+
+    /// The stopping tolerances are written only where they are not the defaults: a
+    /// case written before the keys existed is the same text (a sweep resumes over its
+    /// points' files), and a set one reads back.
+    #[test]
+    fn stopping_tolerances_are_written_only_when_set() {
+        let plain = Case::from_toml_str(MIN, "t.toml", &[]).expect("valid").to_toml_string();
+        assert!(!plain.contains("ftol_rel") && !plain.contains("xtol_rel"), "{plain}");
+        let c = Case::from_toml_str(MIN, "t.toml", &["optimize.ftol_rel=1e-5".into()]).expect("valid");
+        let text = c.to_toml_string();
+        assert!(text.contains("ftol_rel = 0.00001") && !text.contains("xtol_rel"), "{text}");
+        let again = Case::from_toml_str(&text, "again.toml", &[]).expect("round trip");
+        assert_eq!(again.optimize_settings().expect("settings").ftol_rel, 1e-5);
         assert_eq!(c, again);
     }
 }

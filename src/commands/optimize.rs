@@ -25,7 +25,8 @@ pub struct Args {
     #[arg(long)]
     warm_start: Option<PathBuf>,
     /// Most evaluations: gradient runs (the start and each line search's full
-    /// step) and plain simulations (shorter trial points after a backtrack).
+    /// step) and plain simulations (shorter trial points after a backtrack). SLSQP
+    /// may stop before, at the case's tolerances (optimize.ftol_rel, optimize.xtol_rel).
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u32).range(1..))]
     max_iter: u32,
     /// Starts in all: the case's (or the warm start) and random designs within 60 %

@@ -24,7 +24,8 @@ pub struct Args {
     #[arg(long, default_value = "1,2,3,4,5,6")]
     rows: String,
     /// Override a key of every row's case by its dotted path (repeatable), e.g. a finer
-    /// resolution: --set mesh.chordwise=12 --set mesh.spanwise=20 --set time.steps_per_period=80.
+    /// resolution: --set mesh.chordwise=12 --set mesh.spanwise=20 --set time.steps_per_period=80,
+    /// and for it a looser stopping tolerance on η: --set optimize.ftol_rel=1e-5.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Start each optimized row from the optimum an earlier study wrote in this folder

@@ -211,9 +211,7 @@ fn kernel_adjoint_wake_rows(b: divan::Bencher, rows: usize) {
         let (mut span, mut chord) = (Segments::new(), Segments::new());
         push_lattice_segments(&c, &g, rows, cols, true, Some(&mut span), Some(&mut chord));
         let mut pts = Points::default();
-        for &p in &c {
-            pts.push(p);
-        }
+        pts.assign(&c);
         assert_eq!(span.len() + chord.len(), 2 * edges);
         let mut out = Velocities::default();
         out.zeroed(pts.len());

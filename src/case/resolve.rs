@@ -36,11 +36,8 @@ impl Case {
             _ => Err(v.err(key, "must be \"baseline\", \"none\" or a number")),
         };
         let sin_cos = o.sinusoids == Sinusoids::SinCos;
-        for (key, tol) in [("optimize.ftol_rel", o.ftol_rel), ("optimize.xtol_rel", o.xtol_rel)] {
-            if !(tol > 0.0 && tol < 1.0) {
-                return Err(v.err(key, &format!("must lie between 0 and 1 (a relative tolerance), got {tol:?}")));
-            }
-        }
+        v.fraction("optimize.ftol_rel", o.ftol_rel, "a relative tolerance")?;
+        v.fraction("optimize.xtol_rel", o.xtol_rel, "a relative tolerance")?;
         Ok(Settings {
             free: (!o.variables.is_empty()).then(|| o.variables.clone()),
             bounds,
@@ -68,10 +65,7 @@ impl Case {
         v.positive("wake.core_radius_chords", wk.core_radius_chords)?;
         v.positive("ks.rho_per_chord", self.ks.rho_per_chord)?;
         v.finite("ks.limit_chords", self.ks.limit_chords)?;
-        let theta = self.biot_savart.theta;
-        if !(theta > 0.0 && theta < 1.0) {
-            return Err(v.err("biot_savart.theta", "must lie between 0 and 1 (the tree's opening ratio)"));
-        }
+        v.fraction("biot_savart.theta", self.biot_savart.theta, "the tree's opening ratio")?;
         let morphing = self.morphing(&v, c, span)?;
         Ok(Params {
             wing,
@@ -313,6 +307,14 @@ impl Validator<'_> {
     fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
         self.finite(key, x)?;
         if x > 0.0 { Ok(()) } else { Err(self.err(key, &format!("must be positive, got {x:?}"))) }
+    }
+    /// `x` strictly between 0 and 1 (NaN refused); `what` says what it is.
+    fn fraction(&self, key: &str, x: f64, what: &str) -> Result<(), CaseError> {
+        if x > 0.0 && x < 1.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, &format!("must lie between 0 and 1 ({what}), got {x:?}")))
+        }
     }
     fn count(&self, key: &str, n: usize, min: usize) -> Result<(), CaseError> {
         if n >= min { Ok(()) } else { Err(self.err(key, &format!("must be at least {min}, got {n}"))) }

@@ -9,8 +9,8 @@
 //!   the default feature `gui`. [`sweep`] expands a sweep file into points and reads a
 //!   sweep folder back into one table. The subcommands live in the binary (`src/commands/`).
 //! - The repository's `docs/` has the rest: `cli.md`, `case-file.md`, `workbench.md`,
-//!   `method.md`, `paper-results.md`, `performance.md` and `design.md` (the layers,
-//!   the threading, the data flow and the error policy).
+//!   `sweeps.md`, `method.md`, `paper-results.md`, `performance.md` and `design.md`
+//!   (the layers, the threading, the data flow and the error policy).
 
 pub mod budget;
 pub mod case;

@@ -26,7 +26,7 @@ enum Command {
     /// Run a table of the paper (row 1 simulated, rows 2–6 optimized, each warm-started
     /// from the optima before it) and write table.csv and table.md beside the paper's.
     Study(study::Args),
-    /// Run a case at two or three resolutions (panels and time step refined together)
+    /// Run a case at two or more resolutions (panels and time step refined together)
     /// and extrapolate its means to zero spacing, with an error estimate for each.
     Converge(converge::Args),
     /// Validate a case and print its resolved parameters.

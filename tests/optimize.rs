@@ -343,6 +343,34 @@ fn the_deflection_constraint_covers_the_window() {
     assert!(none.deflection_steps().is_empty());
 }
 
+/// Settings made in code get the checks a case file's keys get: each bad value is
+/// refused naming its `[optimize]` key, and the good ones still set up.
+#[test]
+fn settings_out_of_range_are_refused_by_key() {
+    use flapwing::core::optimize::{Limit, OptimizeError};
+    let params = shipped("table3-row2.toml", &COARSE);
+    let bad: [(&str, Settings); 7] = [
+        ("ftol_rel", Settings { ftol_rel: 0.0, ..Settings::default() }),
+        ("ftol_rel", Settings { ftol_rel: f64::NAN, ..Settings::default() }),
+        ("xtol_rel", Settings { xtol_rel: 1.0, ..Settings::default() }),
+        ("twist1_bound_deg", Settings { bounds: [-1.0, 20.0, 0.7, 0.3], ..Settings::default() }),
+        ("bend2_bound_chords", Settings { bounds: [45.0, 20.0, 0.7, f64::INFINITY], ..Settings::default() }),
+        ("min_lift", Settings { lift: Limit::AtLeast(f64::NAN), ..Settings::default() }),
+        ("min_thrust", Settings { thrust: Limit::AtLeast(f64::NEG_INFINITY), ..Settings::default() }),
+    ];
+    for (want, settings) in bad {
+        match Problem::with_settings(params.clone(), settings) {
+            Err(e @ OptimizeError::Setting { key, .. }) => {
+                assert_eq!(key, want);
+                assert!(e.to_string().starts_with(&format!("optimize.{want}: ")), "{e}");
+            }
+            other => panic!("{want}: expected a refusal, got {:?}", other.map(|_| ())),
+        }
+    }
+    let good = Settings { ftol_rel: 1e-3, xtol_rel: 0.5, lift: Limit::AtLeast(0.1), ..Settings::default() };
+    assert!(Problem::with_settings(params, good).is_ok());
+}
+
 /// The shipped table rows have the paper's numbers of design variables: row 1 none,
 /// rows 2 and 3 one sinusoid (2), row 4 two (4), row 5 first bending and twisting as
 /// 7-knot splines (14), row 6 all four modes (28).

@@ -300,7 +300,7 @@ fn frame_legend_bars_are_smooth_without_gaps() {
     // On white, so a gap would show as a white row.
     let mut img = image::RgbaImage::from_pixel(640, 360, image::Rgba([255, 255, 255, 255]));
     let bars = legend_bars(Scales { dcp: 1.0, gamma: 1.0, sheet: 1.0 }, WakeDisplay::Sheet);
-    flapwing::output::plot::frame_legend(&mut img, &bars, "t/T = 0").expect("legend");
+    flapwing::view::legend::frame_legend(&mut img, &bars, "t/T = 0").expect("legend");
     let step = flapwing::view::scene::LEGEND_STEP as u32;
     let left = 640 - 68 - step * (bars.len() as u32 - 1);
     for (i, bar) in bars.iter().enumerate() {

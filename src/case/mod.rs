@@ -566,7 +566,8 @@ impl Case {
         self.settings_in("case")
     }
 
-    /// The case as TOML text (every default written out), a file `simulate` runs as is.
+    /// The case as TOML text (its defaults written out, but those serialized only where
+    /// set), a file `simulate` runs as is.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise case: {e}\n"))
     }

@@ -1,4 +1,4 @@
-//! `flapwing converge`: run a case at two or three resolutions (panels and time step
+//! `flapwing converge`: run a case at two or more resolutions (panels and time step
 //! refined together) and extrapolate its means to zero spacing, with an error
 //! estimate for each.
 

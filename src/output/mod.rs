@@ -103,3 +103,16 @@ pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
     bar.set_message(what.to_string());
     bar
 }
+
+/// The efficiency as the window and the headless frames write it: "—" with the
+/// reason where it means nothing (no thrust, or no power put in).
+pub fn efficiency_text(ct: f64, cp: f64, efficiency: f64) -> String {
+    // NaN counts as neither: the efficiency is then not a number either.
+    if ct.is_nan() || ct <= 0.0 {
+        "— (no thrust: CT ≤ 0)".into()
+    } else if cp.is_nan() || cp <= 0.0 {
+        "— (no power in: CP ≤ 0)".into()
+    } else {
+        format!("{efficiency:.4}")
+    }
+}

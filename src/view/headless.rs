@@ -248,7 +248,7 @@ pub fn frame_image(
     wake: WakeDisplay,
 ) -> Result<image::RgbaImage> {
     let legend = legend_bars(scales, wake);
-    crate::output::plot::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
+    crate::view::legend::frame_legend(&mut img, &legend, &format!("t/T = {:.3}, step {}", frame.t_over_t, frame.step))?;
     Ok(img)
 }
 
@@ -259,7 +259,7 @@ pub fn means_text(m: &crate::core::loads::Means<f64>) -> String {
         m.cl,
         m.ct,
         m.cp,
-        crate::gui::ui::efficiency_text(m.ct, m.cp, m.efficiency)
+        crate::output::efficiency_text(m.ct, m.cp, m.efficiency)
     )
 }
 

@@ -48,6 +48,17 @@ pub enum OptimizeError {
         /// The mode.
         mode: String,
     },
+    /// A setting out of its range (for library callers; a case file's keys are
+    /// checked when it is read, naming the file).
+    #[error("optimize.{key}: {reason}, got {value:?}")]
+    Setting {
+        /// The setting, as its case key under `[optimize]`.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
     /// The baseline or the start point cannot be simulated.
     #[error("the baseline or the start point cannot be simulated: {0}")]
     Solve(SolveError),

@@ -117,6 +117,33 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// The checks a case file's `[optimize]` keys get, for settings made in code:
+    /// positive finite bounds, finite limits, tolerances strictly between 0 and 1
+    /// (NaN refused).
+    fn check(&self) -> Result<(), OptimizeError> {
+        let keys = ["twist1_bound_deg", "twist2_bound_deg", "bend1_bound_chords", "bend2_bound_chords"];
+        for (key, value) in keys.into_iter().zip(self.bounds) {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(OptimizeError::Setting { key, value, reason: "must be positive and finite" });
+            }
+        }
+        for (key, value) in [("ftol_rel", self.ftol_rel), ("xtol_rel", self.xtol_rel)] {
+            if !(value > 0.0 && value < 1.0) {
+                return Err(OptimizeError::Setting { key, value, reason: "must lie between 0 and 1" });
+            }
+        }
+        for (key, limit) in [("min_lift", self.lift), ("min_thrust", self.thrust)] {
+            if let Limit::AtLeast(value) = limit
+                && !value.is_finite()
+            {
+                return Err(OptimizeError::Setting { key, value, reason: "must be finite" });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Problem {
     /// Set up from a case with the paper's problem ([`Settings::default`]).
     pub fn new(params: Params<f64>) -> Result<Self, OptimizeError> {
@@ -128,6 +155,7 @@ impl Problem {
         // `auto` and `mixed` keep the gradient runs on direct sums (see
         // `Induce::TREE_IN_AUTO`), so the plain simulations do too: every evaluation of
         // one problem is the same function. `tree` puts both on the tree.
+        settings.check()?;
         params.biot_savart.method = params.biot_savart.method.for_derivatives();
         let design = design_variables(&params);
         if design.is_empty() {

@@ -132,7 +132,7 @@ pub const ADJOINT_FROM: usize = 20;
 
 /// The most memory reverse mode's record may take for [`preferred_method`] to choose
 /// it (bytes, [`super::estimate::adjoint_bytes`]; Table 3 row 6 at 12 x 20 / 80 over
-/// 1.25 periods needs 0.85 GB); a larger run takes the direct method, whose memory
+/// 1.25 periods: 0.9 GB by the estimate, 0.76 GB measured at its peak); a larger run takes the direct method, whose memory
 /// does not grow with the run's length. The commands count the record in their
 /// budget checks ([`preferred_method_bytes`]).
 pub const ADJOINT_MAX_BYTES: f64 = 1e9;

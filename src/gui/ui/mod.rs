@@ -226,18 +226,7 @@ pub const ACTIVE_MARGIN: f64 = 1e-3;
 /// A design edit estimated to run longer than this (seconds) asks first.
 pub const LONG_RUN_S: f64 = 5.0;
 
-/// The efficiency as the window writes it: "—" with the reason where it means
-/// nothing (no thrust, or no power put in).
-pub fn efficiency_text(ct: f64, cp: f64, efficiency: f64) -> String {
-    // NaN counts as neither: the efficiency is then not a number either.
-    if ct.is_nan() || ct <= 0.0 {
-        "— (no thrust: CT ≤ 0)".into()
-    } else if cp.is_nan() || cp <= 0.0 {
-        "— (no power in: CP ≤ 0)".into()
-    } else {
-        format!("{efficiency:.4}")
-    }
-}
+pub use crate::output::efficiency_text;
 
 /// Knots a new spline starts with (the paper's 7).
 pub const DEFAULT_KNOTS: usize = 7;

@@ -36,11 +36,12 @@ pub fn shipped(name: &str) -> Option<&'static str> {
 }
 
 /// Open the case `arg` names with `overrides` applied: the file at that path if one
-/// exists, else the shipped case of that name. Also returns the path that names the
+/// exists (a file, not a folder), else the shipped case of that name. Also returns the path that names the
 /// case in messages and output folders (`NAME.toml` for a shipped case, so that
 /// `runs/NAME-001` keeps the whole name).
 pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
-    let name = arg.to_str().filter(|_| !arg.exists() && arg.components().count() == 1);
+    // A folder of that name (a run written with `--out NAME`) is not a case file.
+    let name = arg.to_str().filter(|_| !arg.is_file() && arg.components().count() == 1);
     match name.and_then(|n| shipped(n).map(|text| (n, text))) {
         Some((n, text)) => {
             let path = PathBuf::from(format!("{}.toml", n.strip_suffix(".toml").unwrap_or(n)));

@@ -160,6 +160,16 @@ fn gradient_writes_json_and_refuses_what_does_not_exist() {
             assert!((p - q).abs() <= 1e-10 * q.abs().max(1e-8), "{f}: adjoint {p} vs direct {q}");
         }
     }
+    // On the tree's sums reverse mode takes the direct method, and says so.
+    let tree = dir.path().join("t");
+    let mut args = vec!["gradient", twist.as_str(), "--method", "adjoint", "--out", tree.to_str().expect("utf-8")];
+    args.extend(short);
+    args.extend(["--set", "biot_savart.method=\"tree\""]);
+    let o = flapwing(&args, dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("runs the direct method on the tree's sums"));
+    let t = json_at(&tree.join("gradient.json"));
+    assert_eq!(t["method"], "direct", "the method that ran");
     let refusals: [(&[&str], &str); 3] = [
         (&["gradient", &case("paper-k0.75.toml")], "no design variable"),
         (&["gradient", &twist, "--variable", "bend1.amplitude_chords"], "no such design variable"),
@@ -529,7 +539,7 @@ fn optimize_tells_the_user_and_writes_the_best_design_so_far() {
 /// An installed binary carries its cases: copied to a scratch folder and run from
 /// another, far from the source tree, `cases` lists every shipped case, a name opens
 /// one (`runs/NAME-001` keeps the whole name), a file of that name wins over the
-/// shipped case, and the binary holds no path into the source tree's cases.
+/// shipped case (a folder does not), and the binary holds no path into the source tree's cases.
 #[test]
 fn an_installed_binary_carries_its_cases() {
     let bin_dir = tempfile::tempdir().expect("temp dir");
@@ -552,6 +562,13 @@ fn an_installed_binary_carries_its_cases() {
     let o = run(&["simulate", "paper-k0.75", "--set", "time.periods=0.5", "--set", "time.average_periods=0.25"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(cwd.path().join("runs/paper-k0.75-001/summary.json").exists(), "{}", String::from_utf8_lossy(&o.stdout));
+
+    // A folder named like a shipped case (a run written with `--out paper-k0.1`) is
+    // not a case file: the shipped case is opened.
+    std::fs::create_dir(cwd.path().join("paper-k0.1")).expect("mkdir");
+    let o = run(&["check", "paper-k0.1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("reduced_frequency = 0.1"));
 
     // A file named like a shipped case is the one opened.
     let shipped = flapwing::cases::shipped("paper-k0.75").expect("shipped");
@@ -669,4 +686,12 @@ fn study_set_changes_every_row() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("too long a run"), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!root.join("big").exists(), "refused before any row");
+    // Variables that a later row does not have (row 3 optimizes the first bending
+    // mode) are refused before row 2 runs.
+    let vars = "optimize.variables=[\"twist1.amplitude_deg\", \"twist1.phase_deg\"]";
+    let o = flapwing(&["study", "table3", "--rows", "1,2,3", "--set", vars, "--out", "vars"], root);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("(row 3): optimize.variables: `twist1.amplitude_deg` is not a design variable"), "{err}");
+    assert!(!root.join("vars").exists(), "refused before any row");
 }

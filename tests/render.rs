@@ -268,6 +268,8 @@ fn render_cli_rejects_bad_options_with_one_line() {
     for (args, needle) in [
         (vec!["render", case, "--size", "12by4"], "--size"),
         (vec!["render", case, "--camera", "1,2"], "--camera"),
+        // A negative azimuth is a value, not an option: it reaches the camera's check.
+        (vec!["render", case, "--camera", "-140,95,12"], "degrees in -90..90"),
         (vec!["render", case, "--every", "0"], "--every"),
         (vec!["render", "nope.toml"], "nope.toml"),
     ] {
@@ -275,6 +277,33 @@ fn render_cli_rejects_bad_options_with_one_line() {
         assert_eq!(o.status.code(), Some(1), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle) && err.lines().count() == 1, "{args:?}: {err}");
+    }
+}
+
+/// Without a display, `gui` renders headless instead; but a screenshot or a
+/// measurement is of the window, so asking for one is an error, before any frame.
+/// `--after` and `--idle` belong to those two and are refused without them.
+#[test]
+fn gui_without_a_display_refuses_a_screenshot_or_measurement() {
+    let dir = tempfile::tempdir().expect("tmp");
+    for (args, needle) in [
+        (vec!["gui", "--screenshot", "shot.png", "--after", "1"], "--screenshot needs the window"),
+        (vec!["gui", "--measure", "2"], "--measure needs the window"),
+        (vec!["gui", "--after", "1"], "--screenshot"),
+        (vec!["gui", "--measure", "2", "--idle"], "--measure needs the window"),
+        (vec!["gui", "--idle"], "--measure"),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_flapwing"))
+            .args(&args)
+            .current_dir(dir.path())
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .expect("run");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!dir.path().join("runs").exists() && !dir.path().join("shot.png").exists(), "{args:?}: wrote");
     }
 }
 

@@ -239,6 +239,48 @@ fn a_point_stops_when_its_sweep_is_killed() {
     assert_eq!(complete(&out, 2).len(), 2);
 }
 
+/// Ctrl-C of the sweep alone (not its process group) is passed on to its running
+/// point: an optimization ends as `optimize` does on Ctrl-C, its best design so far
+/// written and marked interrupted, and nothing private is left in the point's folder.
+#[test]
+fn an_interrupted_sweep_keeps_its_optimizations_best_design() {
+    if !Path::new("/proc/self").exists() {
+        return; // the test finds the points' processes in /proc
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    // Table 3 row 6: 28 variables, about 0.4 s a design point here, minutes to the end.
+    std::fs::write(
+        root.join("opt.toml"),
+        "base = \"table3-row6\"\ncommand = \"optimize\"\n[axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n",
+    )
+    .expect("write");
+    let mut child = command(&["sweep", "opt.toml", "--out", "opt", "--jobs", "1"], root).spawn().expect("spawn");
+    let out = root.join("opt");
+    let started = Instant::now();
+    while running_points(&out).is_empty() {
+        assert!(child.try_wait().expect("wait").is_none(), "the sweep ended before a point was seen running");
+        assert!(started.elapsed() < Duration::from_secs(60), "no point running after 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Its first design points (the baseline and the start), however loaded the machine.
+    std::thread::sleep(Duration::from_secs(6));
+    let script = format!("kill -INT {}", child.id());
+    assert!(Command::new("sh").args(["-c", &script]).status().expect("sh").success());
+    let o = child.wait_with_output().expect("wait");
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    let point = out.join("points/0001");
+    let summary = json(&point.join("result/summary.json"));
+    assert_eq!(summary["status"], "interrupted", "{summary}");
+    assert!(point.join("result/optimum.toml").is_file());
+    let names: Vec<String> = std::fs::read_dir(&point)
+        .expect("point folder")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.starts_with('.')), "a private folder left behind: {names:?}");
+    assert!(!out.join("points/0002/result").exists(), "no point after the interrupted one runs");
+}
+
 #[test]
 fn a_failing_point_is_recorded_and_the_others_run() {
     let dir = tempfile::tempdir().expect("temp dir");

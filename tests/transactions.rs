@@ -224,6 +224,11 @@ fn an_interrupted_study_keeps_its_rows_and_marks_the_interrupted_one() {
     let md = std::fs::read_to_string(st.join("table.md")).expect("table.md");
     assert!(md.contains("Row 6 was interrupted"), "{md}");
     assert_eq!(json(&st.join("row6/summary.json"))["status"], "interrupted");
+    let mut csv = csv::Reader::from_path(st.join("table.csv")).expect("table.csv");
+    let status = csv.headers().expect("header").iter().position(|h| h == "status").expect("a status column");
+    let rows: Vec<(String, String)> =
+        csv.records().map(|r| r.expect("record")).map(|r| (r[0].to_string(), r[status].to_string())).collect();
+    assert_eq!(rows, [("1".into(), "done".into()), ("6".into(), "interrupted".into())]);
     assert!(!st.join("row2").exists(), "no row after the interrupted one runs");
     assert_eq!(entries(&st), [".flapwing-files", "row6", "table.csv", "table.md"]);
 }

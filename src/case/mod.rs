@@ -552,9 +552,12 @@ impl Case {
             apply_override(&mut table, o)?;
         }
         shape::check(&table, file)?;
+        let copy = table.clone();
         let case: Case = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
-            CaseError::invalid(file, &key, &shape::plain(e.into_inner().message()))
+            let message = e.into_inner().message().to_string();
+            let reason = shape::named_variants(&copy, &key, &message).unwrap_or_else(|| shape::plain(&message));
+            CaseError::invalid(file, &key, &reason)
         })?;
         Ok(case)
     }

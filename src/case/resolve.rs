@@ -101,7 +101,7 @@ impl Case {
         v.positive("wing.taper_ratio", w.taper_ratio)?;
         v.finite("wing.sweep_deg", w.sweep_deg)?;
         if w.sweep_deg.abs() >= 80.0 {
-            return Err(v.err("wing.sweep_deg", "must lie within ±80 deg"));
+            return Err(v.err("wing.sweep_deg", "must lie strictly within ±80 deg"));
         }
         let camber = parse_camber(&w.camber).map_err(|r| v.err("wing.camber", &r))?;
         let c = w.chord_m;

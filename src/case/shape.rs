@@ -14,7 +14,19 @@ pub(super) fn check(input: &toml::Table, file: &str) -> Result<(), CaseError> {
 /// A complete case as TOML: the minimal case with every default written out.
 fn reference() -> toml::Table {
     const MIN: &str = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.1\n";
-    toml::from_str::<Case>(MIN).ok().and_then(|c| toml::Table::try_from(&c).ok()).unwrap_or_default()
+    let mut table: toml::Table =
+        toml::from_str::<Case>(MIN).ok().and_then(|c| toml::Table::try_from(&c).ok()).unwrap_or_default();
+    // The sections written only where set are tables too.
+    let sections = [
+        ("biot_savart", toml::Table::try_from(super::BiotSavartCase::default())),
+        ("view", toml::Table::try_from(super::ViewCase::default())),
+    ];
+    for (name, section) in sections {
+        if let Ok(section) = section {
+            table.entry(name).or_insert(toml::Value::Table(section));
+        }
+    }
+    table
 }
 
 fn within(input: &toml::Table, reference: &toml::Table, prefix: &str, file: &str) -> Result<(), CaseError> {
@@ -48,6 +60,27 @@ fn kind(v: &toml::Value) -> &'static str {
         toml::Value::Array(_) => "an array",
         toml::Value::Table(_) => "a table",
     }
+}
+
+/// For a key of names (`loads.forces`) given something else (`3`, where serde says
+/// only "invalid type: unit variant, expected string only"): the names it takes, found
+/// by reading the case again with a name it does not take there.
+pub(super) fn named_variants(input: &toml::Table, key: &str, message: &str) -> Option<String> {
+    if !message.contains("expected string only") {
+        return None;
+    }
+    let mut table = input.clone();
+    let (parents, last) = key.rsplit_once('.').map_or((None, key), |(p, l)| (Some(p), l));
+    let mut at = &mut table;
+    for part in parents.into_iter().flat_map(|p| p.split('.')) {
+        at = at.get_mut(part)?.as_table_mut()?;
+    }
+    let given = kind(at.get(last)?);
+    at.insert(last.to_string(), toml::Value::String("?".into()));
+    let Err(e) = serde_path_to_error::deserialize::<_, Case>(toml::Value::Table(table)) else { return None };
+    let again = e.inner().message().to_string();
+    let names = again.split_once("expected ").filter(|_| again.contains("unknown variant"))?.1;
+    Some(format!("must be one of {names}, not {given}"))
 }
 
 /// serde's message in a user's words: an untagged enum's "did not match any variant"
@@ -95,6 +128,11 @@ mod tests {
         assert!(error(&["mesh=[3,4]"]).contains("mesh: must be a table"));
         assert!(error(&["morphing=[]"]).contains("morphing: must be a table"));
         assert!(error(&["morphing.twist1=5"]).contains("morphing.twist1: must be a table"));
+        // The sections written out only where set, too.
+        let e = error(&["biot_savart=[\"tree\", 0.5]"]);
+        assert!(e.contains("biot_savart: must be a table") && e.contains("theta"), "{e}");
+        let e = error(&["view=1"]);
+        assert!(e.contains("view: must be a table") && e.contains("not an integer"), "{e}");
     }
 
     #[test]
@@ -103,6 +141,16 @@ mod tests {
         assert!(e.contains("NACA 4-digit") && !e.contains("untagged"), "{e}");
         let e = error(&["optimize.min_lift=true"]);
         assert!(e.contains("\"baseline\", \"none\" or a number") && !e.contains("untagged"), "{e}");
+    }
+
+    /// A key of names given a number says which names it takes.
+    #[test]
+    fn keys_of_names_say_their_names() {
+        let e = error(&["loads.forces=3"]);
+        assert!(e.contains("loads.forces: must be one of `paper` or `kutta_joukowski`, not an integer"), "{e}");
+        let e = error(&["biot_savart.method=3.5"]);
+        assert!(e.contains("biot_savart.method: must be one of") && e.contains("`auto`"), "{e}");
+        assert!(e.contains("not a number") && !e.contains("unit variant"), "{e}");
     }
 
     #[test]

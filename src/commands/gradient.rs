@@ -1,8 +1,9 @@
 //! `flapwing gradient`: the gradients of the cycle means (and KS) with respect to the
 //! design variables, and with `--modal` the per-step modal sensitivities (Figs 10–12).
 
-use super::{Budget, open, within_budget};
+use super::{Budget, open};
 use anyhow::{Context, Result, bail};
+use flapwing::budget::Runs;
 use flapwing::core::params::{Mode, Params};
 use flapwing::core::sensitivity::{Function, Method, ModalSensitivity, design_variables, gradients_of};
 use flapwing::core::solver::Simulation;
@@ -59,6 +60,15 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         "fd" => bail!("--step: must be a positive number, got {step}"),
         other => bail!("--method: `{other}` is not one of direct, adjoint, dual, fd"),
     };
+    let asked = method;
+    let method = flapwing::core::sensitivity::method_run(&params, method);
+    if asked != method {
+        tell!(
+            "note: {}: --method adjoint runs the direct method on the tree's sums (biot_savart.method = \"tree\"); \
+             gradient.json says so",
+            path.display()
+        );
+    }
     let all = design_variables(&params);
     if all.is_empty() {
         bail!(
@@ -80,8 +90,16 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         let tape = flapwing::core::estimate::adjoint_bytes(flapwing::core::estimate::Size::of(&params));
         super::within_budget_with(path, &params, 7, tape, budget)?;
     } else {
-        let directions = if method == Method::Direct { vars.len() } else { 1 };
-        within_budget(path, &params, directions, budget)?;
+        // The direct method: one run of every direction (of 32 at most, then more
+        // runs). Dual numbers: a run a variable, as many at once as the threads;
+        // central differences: two plain runs a variable and the centre run.
+        let (n, at_once) = (vars.len(), rayon::current_num_threads());
+        let (directions, runs) = match method {
+            Method::Direct => (n, Runs::ONE),
+            Method::Dual => (1, Runs { count: n, at_once }),
+            _ => (0, Runs { count: 2 * n + 1, at_once }),
+        };
+        super::within_budget_runs(path, &params, directions, runs, 0.0, budget)?;
     }
     let run = RunDir::new(out.as_deref(), path, "-gradient", force)?;
     let started = Instant::now();

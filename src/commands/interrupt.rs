@@ -48,6 +48,20 @@ pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)
 }
 
+/// Pass the interrupt on to the child process `pid`, which ends as its command does on
+/// Ctrl-C. (From a terminal or `timeout`, the child's process group may have had the
+/// same signal already; the two arrive within [`ECHO`] of each other, one interrupt
+/// to the child.)
+pub fn forward(pid: u32) {
+    #[cfg(unix)]
+    if let Ok(pid) = i32::try_from(pid) {
+        use nix::sys::signal::{Signal, kill};
+        let _ = kill(nix::unistd::Pid::from_raw(pid), Signal::SIGINT);
+    }
+    #[cfg(not(unix))]
+    let _ = pid;
+}
+
 /// The error of a run that was interrupted (main exits with [`EXIT_CODE`] on it).
 #[derive(Debug, thiserror::Error)]
 #[error("interrupted{0}")]

@@ -93,7 +93,24 @@ pub fn within_budget_with(
     extra_bytes: f64,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    let planned = plan_or_refuse_with(&path.display(), params, directions, extra_bytes, budget)?;
+    within_budget_runs(path, params, directions, flapwing::budget::Runs::ONE, extra_bytes, budget)
+}
+
+/// [`within_budget_with`] for several runs of the same plan (dual numbers, central
+/// differences).
+pub fn within_budget_runs(
+    path: &Path,
+    params: &flapwing::core::params::Params<f64>,
+    directions: usize,
+    runs: flapwing::budget::Runs,
+    extra_bytes: f64,
+    budget: Budget,
+) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
+    let planned =
+        flapwing::budget::plan_runs(params, directions, runs, extra_bytes, budget.allow_large).map_err(|e| {
+            let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
+            anyhow::anyhow!("{}: {e}; {way}", path.display())
+        })?;
     if planned.seconds.is_some_and(|s| s > 60.0) {
         tell!("note: {}: {}", path.display(), planned.summary);
     }

@@ -70,11 +70,21 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
     // `--set` is checked on every row's case, and each row's run against the resource
     // budget (a row's optimization carries its variables' tangents), before anything
     // is written; a warm start at another reduced frequency than its row's case (an
-    // earlier study of the other table?) starts the row with a warning.
+    // earlier study of the other table?) starts the row with a warning. Each row's case
+    // gets the schedules of the rows before it, as the study carries their optima in
+    // (the same modes and knots, other values), so that the variables `--set
+    // optimize.variables` names are checked against the ones the row will have.
+    let mut earlier: Vec<Case> = Vec::new();
     for &r in &rows {
         if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
             let path = PathBuf::from(format!("assets/cases/table{t}-row{r}.toml"));
-            let case = Case::from_toml_str(text, &path.display().to_string(), &set)?;
+            let mut case = Case::from_toml_str(text, &path.display().to_string(), &set)?;
+            if r != 1 {
+                for e in &earlier {
+                    carry_schedules(e, &mut case);
+                }
+                earlier.push(case.clone());
+            }
             if let Some(w) = warm_for(&warm, r) {
                 let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
                 if k != own {
@@ -82,7 +92,17 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
                 }
             }
             let params = case.resolve()?;
-            let directions = if r == 1 { 0 } else { flapwing::core::sensitivity::design_variables(&params).len() };
+            let variables = flapwing::core::sensitivity::design_variables(&params);
+            if r != 1
+                && let Some(bad) = case.optimize.variables.iter().find(|n| !variables.iter().any(|v| &&v.name == n))
+            {
+                let have = variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+                bail!(
+                    "{} (row {r}): optimize.variables: `{bad}` is not a design variable of this row; it has: {have}",
+                    path.display()
+                );
+            }
+            let directions = if r == 1 { 0 } else { variables.len() };
             let record = flapwing::core::sensitivity::preferred_method_bytes(&params, directions);
             super::within_budget_with(&path, &params, directions, record, budget)?;
         }
@@ -429,6 +449,7 @@ fn write_table(
         "title",
         "error",
         "warm_start",
+        "status",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
@@ -456,6 +477,14 @@ fn write_table(
             r.title.clone(),
             r.error.clone().unwrap_or_default(),
             warm_for(warm, r.row).map_or(String::new(), |w| w.file.display().to_string()),
+            // As a sweep's results.csv says it: an interrupted row's design is the best
+            // so far, not an optimum.
+            match (&r.error, r.interrupted) {
+                (Some(_), _) => "failed",
+                (None, true) => "interrupted",
+                (None, false) => "done",
+            }
+            .to_string(),
         ])?;
         md.push_str(&format!(
             "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",

@@ -354,9 +354,16 @@ fn body(text: &str) -> String {
     text.lines().filter(|l| !l.trim_start().starts_with('#')).collect::<Vec<_>>().join("\n")
 }
 
+/// How long an interrupted sweep waits for its running points to end as their commands
+/// do (an optimization finishing its evaluation to keep its best design) before it
+/// kills them.
+const POINT_GRACE: Duration = Duration::from_secs(30);
+
 /// Run `pending` here, `jobs` at a time, each a child process `flapwing sweep point`
-/// with its output in its `log.txt`. An interrupt stops the running points (they are
-/// pending again; the finished ones stay).
+/// with its output in its `log.txt`. An interrupt is passed on to the running points,
+/// which end as their commands do on Ctrl-C (an optimization writes its best design so
+/// far, marked interrupted; any other run writes nothing); those still running after
+/// [`POINT_GRACE`] are killed. They are pending again; the finished ones stay.
 fn local(dir: &Path, pending: &[usize], jobs: usize, command: SweepCommand) -> Result<()> {
     if pending.is_empty() {
         return Ok(());
@@ -376,10 +383,17 @@ fn local(dir: &Path, pending: &[usize], jobs: usize, command: SweepCommand) -> R
     let mut completed = 0;
     while next < pending.len() || !running.is_empty() {
         if interrupt::interrupted() {
-            for (_, c, _) in &mut running {
-                let _ = c.kill();
+            for (_, c, _) in &running {
+                interrupt::forward(c.id());
+            }
+            let deadline = Instant::now() + POINT_GRACE;
+            while running.iter_mut().any(|(_, c, _)| matches!(c.try_wait(), Ok(None))) && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(20));
             }
             for (_, c, _) in &mut running {
+                if matches!(c.try_wait(), Ok(None)) {
+                    let _ = c.kill();
+                }
                 let _ = c.wait();
             }
             bar.finish_and_clear();

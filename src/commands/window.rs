@@ -16,14 +16,14 @@ pub struct GuiArgs {
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
     /// Seconds before the screenshot.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, requires = "screenshot")]
     after: f64,
     /// Measure for this many seconds (the case rerun continuously, one design change
     /// half way), print frame times and the edit-to-new-frame latency as JSON, close.
     #[arg(long, value_name = "SECONDS")]
     measure: Option<f64>,
     /// With --measure: leave the worker idle after its first run (the window's own cost).
-    #[arg(long)]
+    #[arg(long, requires = "measure")]
     idle: bool,
 }
 
@@ -57,7 +57,8 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 1)]
     every: usize,
     /// AZIMUTH,ELEVATION,DISTANCE (deg, deg, root chords); default: fitted to the wake.
-    #[arg(long)]
+    /// (A value may start with a minus sign: `--camera -140,28,12`.)
+    #[arg(long, allow_hyphen_values = true)]
     camera: Option<String>,
     /// Also write the frames as an animated, looping animation.gif (each frame shown
     /// for the case's time between frames, K steps of Δt, within 20 ms to 1 s).
@@ -130,10 +131,20 @@ mod with_gui {
         let (loaded, path) = open(&args.case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE)), &args.set)?;
         let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
         if !has_display {
+            // A screenshot or a measurement is of the window: without one, refuse
+            // rather than render frames and report success.
+            let wanted = [(options.screenshot.is_some(), "--screenshot"), (options.measure.is_some(), "--measure")];
+            if let Some((_, flag)) = wanted.iter().find(|(asked, _)| *asked) {
+                bail!(
+                    "{flag} needs the window, and there is no display (neither DISPLAY nor WAYLAND_DISPLAY is \
+                     set): run it under Xvfb (`xvfb-run flapwing gui … {flag} …`)"
+                );
+            }
+            let sets: String = args.set.iter().map(|s| format!(" --set '{s}'")).collect();
             tell!(
                 "note: no display (neither DISPLAY nor WAYLAND_DISPLAY is set), so the window cannot open.\n\
-                 note: rendering the case headless instead: `flapwing render {} --out DIR` writes PNG frames \
-                 (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
+                 note: rendering the case headless instead: `flapwing render {}{sets} --out DIR` writes PNG \
+                 frames (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
                 path.display()
             );
             if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {

@@ -285,6 +285,17 @@ pub fn values(p: &Params<f64>) -> Result<Gradients, SolveError> {
     Ok(assemble(Vec::new(), outputs(p.clone(), |x| x)?.0, Vec::new()))
 }
 
+/// The method that [`gradients_of`] runs for `method` on `p`: reverse mode takes the
+/// direct method where the sums run on the tree (`biot_savart.method = "tree"`),
+/// every other method itself.
+pub fn method_run(p: &Params<f64>, method: Method) -> Method {
+    if method == Method::Adjoint && p.biot_savart.method.for_derivatives() == FarMethod::Tree {
+        Method::Direct
+    } else {
+        method
+    }
+}
+
 /// Values and gradients of all functions with respect to every design variable.
 pub fn gradients(p: &Params<f64>, method: Method) -> Result<Gradients, SolveError> {
     gradients_of(p, method, design_variables(p))
@@ -302,7 +313,8 @@ pub fn gradients_of(p: &Params<f64>, method: Method, vars: Vec<DesignVariable>) 
     let mut direct = p.clone();
     direct.biot_savart.method = p.biot_savart.method.for_derivatives();
     let p = &direct;
-    if method == Method::Direct || (method == Method::Adjoint && p.biot_savart.method == FarMethod::Tree) {
+    let method = method_run(p, method);
+    if method == Method::Direct {
         return direct_in_groups(p, vars, MAX_DIRECTIONS);
     }
     if method == Method::Adjoint {

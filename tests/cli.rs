@@ -173,7 +173,7 @@ fn gradient_writes_json_and_refuses_what_does_not_exist() {
     let refusals: [(&[&str], &str); 3] = [
         (&["gradient", &case("paper-k0.75.toml")], "no design variable"),
         (&["gradient", &twist, "--variable", "bend1.amplitude_chords"], "no such design variable"),
-        (&["gradient", &twist, "--method", "reverse"], "not one of direct, adjoint, dual, fd"),
+        (&["gradient", &twist, "--method", "reverse"], "possible values: direct, adjoint, dual, fd"),
     ];
     for (args, says) in refusals {
         let o = flapwing(args, dir.path());
@@ -694,4 +694,19 @@ fn study_set_changes_every_row() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("(row 3): optimize.variables: `twist1.amplitude_deg` is not a design variable"), "{err}");
     assert!(!root.join("vars").exists(), "refused before any row");
+}
+
+/// An impossible result names the sizes outside the validated range as its likely
+/// cause: a taper ratio of 100 (a tip chord 100 root chords long) gives a mean C_L of
+/// about −300, beyond any lifting surface's.
+#[test]
+fn an_impossible_result_names_an_absurd_taper_ratio() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = flapwing(&["simulate", "paper-k0.75", "--set", "wing.taper_ratio=100", "--out", "t"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json_at(&dir.path().join("t/summary.json"));
+    let warnings = s["warnings"].as_array().expect("warnings");
+    assert!(!warnings.is_empty(), "no warning for C_L {}", s["CL"]);
+    let named = warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("taper ratio 1.000e2 is outside"));
+    assert!(named, "{warnings:?}");
 }

@@ -322,6 +322,16 @@ fn render_without_an_adapter_names_the_package_and_writes_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no graphics adapter") && err.contains("mesa-vulkan-drivers"), "{err}");
     assert!(!out.exists(), "nothing written");
+    // A backend name wgpu does not know is named as the cause.
+    let o = Command::new(env!("CARGO_BIN_EXE_flapwing"))
+        .args(["render", case, "--out", out.to_str().expect("utf8")])
+        .env("WGPU_BACKEND", "foo")
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("WGPU_BACKEND=\"foo\" names no graphics backend"), "{err}");
+    assert!(!out.exists(), "nothing written");
 }
 
 #[test]

@@ -122,6 +122,9 @@ impl Case {
         v.positive("flight.density_kg_m3", f.density_kg_m3)?;
         v.positive("flight.reduced_frequency", f.reduced_frequency)?;
         v.finite("flight.root_pitch_deg", f.root_pitch_deg)?;
+        if f.root_pitch_deg.abs() > 90.0 {
+            return Err(v.err("flight.root_pitch_deg", &format!("must lie within ±90 deg, got {:?}", f.root_pitch_deg)));
+        }
         v.finite("flapping.amplitude_deg", self.flapping.amplitude_deg)?;
         v.finite("flapping.phase_deg", self.flapping.phase_deg)?;
         if self.flapping.amplitude_deg.abs() > 90.0 {
@@ -170,6 +173,15 @@ impl Case {
             let key = format!("morphing.{name}");
             let schedule =
                 schedule(v, &key, t.amplitude_deg, t.phase_deg, t.knots_deg.as_deref(), "_deg", 1f64.to_radians())?;
+            // As the optimizer's twist bounds: beyond 90° a section turns backwards.
+            let peak = match (t.amplitude_deg, t.knots_deg.as_deref()) {
+                (Some(a), _) => Some(("amplitude_deg", a.abs())),
+                (None, Some(k)) => Some(("knots_deg", k.iter().fold(0.0f64, |m, x| m.max(x.abs())))),
+                (None, None) => None,
+            };
+            if let Some((field, x)) = peak.filter(|(_, x)| *x > 90.0) {
+                return Err(v.err(&format!("{key}.{field}"), &format!("must lie within ±90 deg, got {x:?} at most")));
+            }
             Ok(MorphMode { shape: shape(v, &key, t.shape.as_ref(), default)?, schedule })
         };
         let bend = |name: &str, b: &BendCase, default: Vec<f64>| -> Result<MorphMode<f64>, CaseError> {

@@ -11,22 +11,15 @@ pub(super) fn check(input: &toml::Table, file: &str) -> Result<(), CaseError> {
     within(input, REFERENCE.get_or_init(reference), "", file)
 }
 
-/// A complete case as TOML: the minimal case with every default written out.
+/// A complete case as TOML: a minimal case with every default written out, and the
+/// keys written only where set (`[biot_savart]`, `[view]`, the SLSQP tolerances,
+/// `optimize.variables`) set, so that they are in it too (their values do not matter
+/// here: only which keys are tables, and their names).
 fn reference() -> toml::Table {
-    const MIN: &str = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.1\n";
-    let mut table: toml::Table =
-        toml::from_str::<Case>(MIN).ok().and_then(|c| toml::Table::try_from(&c).ok()).unwrap_or_default();
-    // The sections written only where set are tables too.
-    let sections = [
-        ("biot_savart", toml::Table::try_from(super::BiotSavartCase::default())),
-        ("view", toml::Table::try_from(super::ViewCase::default())),
-    ];
-    for (name, section) in sections {
-        if let Ok(section) = section {
-            table.entry(name).or_insert(toml::Value::Table(section));
-        }
-    }
-    table
+    const MIN: &str = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.1\n\
+                       [optimize]\nvariables = [\"x\"]\nftol_rel = 0.5\nxtol_rel = 0.5\n\
+                       [biot_savart]\nmethod = \"tree\"\n[view]\nwake = \"cores\"\n";
+    toml::from_str::<Case>(MIN).ok().and_then(|c| toml::Table::try_from(&c).ok()).unwrap_or_default()
 }
 
 fn within(input: &toml::Table, reference: &toml::Table, prefix: &str, file: &str) -> Result<(), CaseError> {
@@ -133,6 +126,9 @@ mod tests {
         assert!(e.contains("biot_savart: must be a table") && e.contains("theta"), "{e}");
         let e = error(&["view=1"]);
         assert!(e.contains("view: must be a table") && e.contains("not an integer"), "{e}");
+        // The key list names the keys written only where set.
+        let e = error(&["optimize=1"]);
+        assert!(["variables", "ftol_rel", "xtol_rel", "min_lift"].iter().all(|k| e.contains(k)), "{e}");
     }
 
     #[test]

@@ -24,10 +24,10 @@ pub struct Args {
     /// tangent), `adjoint` (reverse mode: one recorded run and one backward sweep for
     /// every variable), `dual` (forward-mode dual numbers through the whole run, one
     /// run per variable: the reference) or `fd` (central differences).
-    #[arg(long, default_value = "direct")]
+    #[arg(long, default_value = "direct", value_parser = ["direct", "adjoint", "dual", "fd"])]
     method: String,
     /// Finite-difference step in the variables' units (deg or chords).
-    #[arg(long, default_value_t = 1e-5)]
+    #[arg(long, default_value_t = 1e-5, value_parser = positive_step)]
     step: f64,
     /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: the
     /// direct method seeded per step, one run per mode and 32 steps).
@@ -46,6 +46,15 @@ pub struct Args {
     budget: Budget,
 }
 
+/// `--step`: a positive finite number (checked by the parser, so that a sweep's
+/// `args` are checked before its points run).
+fn positive_step(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(h) if h.is_finite() && h > 0.0 => Ok(h),
+        _ => Err(format!("must be a positive number, got {s:?}")),
+    }
+}
+
 /// Compute the gradients; write `gradient.json` (and with `--modal` the modal
 /// sensitivities and their figures); print a one-line summary.
 pub fn run(Args { case, set, method, step, modal, variables: only, out, force, budget }: Args) -> Result<()> {
@@ -56,8 +65,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         "direct" => Method::Direct,
         "adjoint" => Method::Adjoint,
         "dual" => Method::Dual,
-        "fd" if step.is_finite() && step > 0.0 => Method::FiniteDifference { step },
-        "fd" => bail!("--step: must be a positive number, got {step}"),
+        "fd" => Method::FiniteDifference { step },
         other => bail!("--method: `{other}` is not one of direct, adjoint, dual, fd"),
     };
     let asked = method;

@@ -31,6 +31,8 @@ const WAKE_STEP: Range = Range { what: "wake step U dt over the chordwise panel 
 const PANEL_SHAPE: Range = Range { what: "panel span over panel chord", low: 0.5, high: 160.0 };
 /// Aspect ratio: 6 to 200 in the shipped cases.
 const ASPECT_RATIO: Range = Range { what: "aspect ratio", low: 2.0, high: 400.0 };
+/// Tip chord over root chord: 1 in the shipped cases.
+const TAPER_RATIO: Range = Range { what: "taper ratio", low: 0.1, high: 2.0 };
 /// Root pitch (deg): 0 to 5 in the shipped cases.
 const ROOT_PITCH_DEG: Range = Range { what: "root pitch (deg)", low: -20.0, high: 20.0 };
 
@@ -99,6 +101,7 @@ fn likely_cause(p: &Params<f64>) -> String {
         (WAKE_STEP, p.motion.speed_m_s * p.dt_s() / chord_panel),
         (PANEL_SHAPE, span_panel / chord_panel),
         (ASPECT_RATIO, w.span_m * w.span_m / p.reference_area_m2()),
+        (TAPER_RATIO, w.taper_ratio),
         (ROOT_PITCH_DEG, p.motion.root_pitch_rad.to_degrees()),
     ];
     let out: Vec<String> = checks

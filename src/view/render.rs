@@ -424,6 +424,15 @@ pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo
         _ => 3,
     });
     let Some(adapter) = adapters.into_iter().next() else {
+        if let Ok(named) = std::env::var("WGPU_BACKEND")
+            && !named.trim().is_empty()
+            && backends.is_empty()
+        {
+            return Err(anyhow!(
+                "WGPU_BACKEND={named:?} names no graphics backend: use vulkan, gl, metal or dx12 (or a \
+                 comma-separated list of them), or leave it unset"
+            ));
+        }
         return Err(anyhow!(
             "no graphics adapter found (backends {backends:?}): install the Debian package \
              `mesa-vulkan-drivers` (lavapipe, software Vulkan) or `libegl-mesa0` (llvmpipe over EGL)"

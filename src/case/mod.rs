@@ -626,15 +626,15 @@ mod tests {
         let e = Case::from_toml_str(MIN, "t.toml", &["biot_savart.method=\"fast\"".into()]).unwrap_err().to_string();
         assert!(e.contains("biot_savart.method") && e.contains("auto"), "{e}");
         // Angles past the perpendicular: refused as the optimizer's twist bounds are.
-        for (set, key) in [
-            ("flight.root_pitch_deg=1e300", "flight.root_pitch_deg"),
-            ("morphing.twist1.amplitude_deg=-91", "morphing.twist1.amplitude_deg"),
-            ("morphing.twist2.knots_deg=[0, 1e300, 0]", "morphing.twist2.knots_deg"),
+        for (set, key, within) in [
+            ("flight.root_pitch_deg=1e300", "flight.root_pitch_deg", "±180"),
+            ("morphing.twist1.amplitude_deg=-91", "morphing.twist1.amplitude_deg", "±90"),
+            ("morphing.twist2.knots_deg=[0, 1e300, 0]", "morphing.twist2.knots_deg", "±90"),
         ] {
             let e = Case::from_toml_str(MIN, "t.toml", &[set.into()]).unwrap_err().to_string();
-            assert!(e.contains(key) && e.contains("within ±90 deg"), "{set}: {e}");
+            assert!(e.contains(key) && e.contains(&format!("within {within} deg")), "{set}: {e}");
         }
-        let ok = ["morphing.twist1.amplitude_deg=90".into(), "flight.root_pitch_deg=-90".into()];
+        let ok = ["morphing.twist1.amplitude_deg=90".into(), "flight.root_pitch_deg=-180".into()];
         assert!(Case::from_toml_str(MIN, "t.toml", &ok).is_ok());
     }
 

@@ -122,8 +122,12 @@ impl Case {
         v.positive("flight.density_kg_m3", f.density_kg_m3)?;
         v.positive("flight.reduced_frequency", f.reduced_frequency)?;
         v.finite("flight.root_pitch_deg", f.root_pitch_deg)?;
-        if f.root_pitch_deg.abs() > 90.0 {
-            return Err(v.err("flight.root_pitch_deg", &format!("must lie within ±90 deg, got {:?}", f.root_pitch_deg)));
+        // Every orientation is within a half turn either way (a wing flying trailing
+        // edge first, at 180°, runs, and its impossible means are warned of).
+        if f.root_pitch_deg.abs() > 180.0 {
+            return Err(
+                v.err("flight.root_pitch_deg", &format!("must lie within ±180 deg, got {:?}", f.root_pitch_deg))
+            );
         }
         v.finite("flapping.amplitude_deg", self.flapping.amplitude_deg)?;
         v.finite("flapping.phase_deg", self.flapping.phase_deg)?;

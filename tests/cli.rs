@@ -106,6 +106,13 @@ fn check_prints_the_resolved_case() {
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("valid") && text.contains("amplitude_deg = 20"), "{text}");
+    // A variable `optimize` would refuse is refused here too.
+    let bad = ["check", "paper-k0.75-twist", "--set", "optimize.variables=[\"twist1.amplitud_deg\"]"];
+    let o = flapwing(&bad, dir.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("optimize.variables: `twist1.amplitud_deg` is not a design variable"), "{err}");
+    assert!(err.contains("twist1.amplitude_deg, twist1.phase_deg"), "{err}");
 }
 
 /// Every shipped case validates and resolves.

@@ -556,7 +556,7 @@ impl Case {
         let case: Case = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let key = e.path().to_string();
             let message = e.into_inner().message().to_string();
-            let reason = shape::named_variants(&copy, &key, &message).unwrap_or_else(|| shape::plain(&message));
+            let reason = shape::named_variants(copy, &key, &message).unwrap_or_else(|| shape::plain(&message));
             CaseError::invalid(file, &key, &reason)
         })?;
         Ok(case)

@@ -58,11 +58,10 @@ fn kind(v: &toml::Value) -> &'static str {
 /// For a key of names (`loads.forces`) given something else (`3`, where serde says
 /// only "invalid type: unit variant, expected string only"): the names it takes, found
 /// by reading the case again with a name it does not take there.
-pub(super) fn named_variants(input: &toml::Table, key: &str, message: &str) -> Option<String> {
+pub(super) fn named_variants(mut table: toml::Table, key: &str, message: &str) -> Option<String> {
     if !message.contains("expected string only") {
         return None;
     }
-    let mut table = input.clone();
     let (parents, last) = key.rsplit_once('.').map_or((None, key), |(p, l)| (Some(p), l));
     let mut at = &mut table;
     for part in parents.into_iter().flat_map(|p| p.split('.')) {

@@ -1,7 +1,7 @@
 //! `flapwing check`: validate a case and print its resolved parameters.
 
 use super::{Budget, open, within_budget};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -25,17 +25,9 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     let path = path.as_path();
     let p = case.resolve()?;
     // The variables `optimize` would free must exist, as `optimize` checks them.
-    if !case.optimize.variables.is_empty() {
-        let vars = flapwing::core::sensitivity::design_variables(&p);
-        if let Some(bad) = case.optimize.variables.iter().find(|n| !vars.iter().any(|v| &&v.name == n)) {
-            let have = vars.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
-            let have = if have.is_empty() { "none (no mode has a schedule)".to_string() } else { have };
-            bail!(
-                "{}: optimize.variables: `{bad}` is not a design variable of this case; it has: {have}",
-                path.display()
-            );
-        }
-    }
+    let design = flapwing::core::sensitivity::design_variables(&p);
+    flapwing::core::optimize::known_variables(&case.optimize.variables, &design)
+        .with_context(|| path.display().to_string())?;
     let (e, seconds) = within_budget(path, &p, 0, budget)?;
     flapwing::core::solver::Simulation::new(p.clone())
         .advance()

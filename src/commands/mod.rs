@@ -106,11 +106,7 @@ pub fn within_budget_runs(
     extra_bytes: f64,
     budget: Budget,
 ) -> Result<(flapwing::core::estimate::Estimate, Option<f64>)> {
-    let planned =
-        flapwing::budget::plan_runs(params, directions, runs, extra_bytes, budget.allow_large).map_err(|e| {
-            let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
-            anyhow::anyhow!("{}: {e}; {way}", path.display())
-        })?;
+    let planned = plan_or_refuse_runs(&path.display(), params, directions, runs, extra_bytes, budget)?;
     if planned.seconds.is_some_and(|s| s > 60.0) {
         tell!("note: {}: {}", path.display(), planned.summary);
     }
@@ -136,7 +132,19 @@ pub fn plan_or_refuse_with(
     extra_bytes: f64,
     budget: Budget,
 ) -> Result<flapwing::budget::Planned> {
-    flapwing::budget::plan(params, directions, extra_bytes, budget.allow_large).map_err(|e| {
+    plan_or_refuse_runs(what, params, directions, flapwing::budget::Runs::ONE, extra_bytes, budget)
+}
+
+/// [`plan_or_refuse_with`] for several runs of the same plan.
+fn plan_or_refuse_runs(
+    what: &dyn std::fmt::Display,
+    params: &flapwing::core::params::Params<f64>,
+    directions: usize,
+    runs: flapwing::budget::Runs,
+    extra_bytes: f64,
+    budget: Budget,
+) -> Result<flapwing::budget::Planned> {
+    flapwing::budget::plan_runs(params, directions, runs, extra_bytes, budget.allow_large).map_err(|e| {
         let way = if e.overridable { "reduce mesh or time, or pass --allow-large" } else { "reduce mesh or time" };
         anyhow::anyhow!("{what}: {e}; {way}")
     })

@@ -93,14 +93,9 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
             }
             let params = case.resolve()?;
             let variables = flapwing::core::sensitivity::design_variables(&params);
-            if r != 1
-                && let Some(bad) = case.optimize.variables.iter().find(|n| !variables.iter().any(|v| &&v.name == n))
-            {
-                let have = variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
-                bail!(
-                    "{} (row {r}): optimize.variables: `{bad}` is not a design variable of this row; it has: {have}",
-                    path.display()
-                );
+            if r != 1 {
+                flapwing::core::optimize::known_variables(&case.optimize.variables, &variables)
+                    .with_context(|| format!("{} (row {r})", path.display()))?;
             }
             let directions = if r == 1 { 0 } else { variables.len() };
             let record = flapwing::core::sensitivity::preferred_method_bytes(&params, directions);

@@ -20,7 +20,7 @@ mod driver;
 mod problem;
 
 pub use driver::{optimize_iterations, optimize_with};
-pub use problem::{FTOL_REL, Limit, Problem, Settings, TABLE1_BOUNDS, XTOL_REL};
+pub use problem::{FTOL_REL, Limit, Problem, Settings, TABLE1_BOUNDS, XTOL_REL, known_variables};
 
 use super::sensitivity::Gradients;
 use super::solver::SolveError;

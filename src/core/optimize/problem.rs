@@ -144,6 +144,19 @@ impl Settings {
     }
 }
 
+/// Every name in `free` is one of `design`'s variables (`optimize.variables` against
+/// a case's [`design_variables`]); else the first that is not, with the ones there are.
+pub fn known_variables(free: &[String], design: &[DesignVariable]) -> Result<(), OptimizeError> {
+    match free.iter().find(|n| !design.iter().any(|v| &v.name == *n)) {
+        None => Ok(()),
+        Some(bad) => {
+            let have = design.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+            let have = if have.is_empty() { "none (no mode has a schedule)".to_string() } else { have };
+            Err(OptimizeError::UnknownVariable { name: bad.clone(), have })
+        }
+    }
+}
+
 impl Problem {
     /// Set up from a case with the paper's problem ([`Settings::default`]).
     pub fn new(params: Params<f64>) -> Result<Self, OptimizeError> {
@@ -152,20 +165,17 @@ impl Problem {
 
     /// Set up from a case and its optimization section.
     pub fn with_settings(mut params: Params<f64>, settings: Settings) -> Result<Self, OptimizeError> {
+        settings.check()?;
         // `auto` and `mixed` keep the gradient runs on direct sums (see
         // `Induce::TREE_IN_AUTO`), so the plain simulations do too: every evaluation of
         // one problem is the same function. `tree` puts both on the tree.
-        settings.check()?;
         params.biot_savart.method = params.biot_savart.method.for_derivatives();
         let design = design_variables(&params);
         if design.is_empty() {
             return Err(OptimizeError::NoVariables);
         }
         if let Some(free) = &settings.free {
-            if let Some(bad) = free.iter().find(|n| !design.iter().any(|v| &v.name == *n)) {
-                let have = design.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
-                return Err(OptimizeError::UnknownVariable { name: bad.clone(), have });
-            }
+            known_variables(free, &design)?;
             if free.is_empty() {
                 return Err(OptimizeError::NoVariables);
             }

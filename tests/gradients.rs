@@ -61,6 +61,36 @@ fn analytical_matches_finite_differences_for_sinusoids() {
     }
 }
 
+/// Kutta–Joukowski means are smooth in the design: C_L at four twist amplitudes 1e-6°
+/// apart (a fixed wake, whose roll-up cannot amplify differences) moves in equal
+/// steps, its second differences under 1 % of its first (measured 7.379e-9 a step,
+/// second differences under 1e-15). Before each bound midpoint left out its own
+/// segment, the steps were about 3e-6 and of either sign (C_L 1.6743929691,
+/// 1.6743897129, 1.6743916907, 1.6743922986). And the direct method agrees with
+/// central differences to 1e-6 there (measured 5.7e-9), as for the paper's forces.
+#[test]
+fn kutta_joukowski_means_are_smooth_in_the_design() {
+    let kj = ["wake.free=false", "loads.forces=\"kutta_joukowski\""];
+    let cl: Vec<f64> = ["45", "45.000001", "45.000002", "45.000003"]
+        .iter()
+        .map(|a| {
+            let amplitude = format!("morphing.twist1.amplitude_deg={a}");
+            run(shipped("paper-k0.75-twist.toml", &[kj[0], kj[1], &amplitude])).0.cl
+        })
+        .collect();
+    let steps: Vec<f64> = cl.windows(2).map(|w| w[1] - w[0]).collect();
+    eprintln!("C_L {cl:?}, steps {steps:?}");
+    for w in steps.windows(2) {
+        assert!(w[0] != 0.0 && (w[1] - w[0]).abs() < 1e-2 * w[0].abs(), "C_L {cl:?}: steps {steps:?}");
+    }
+    let p = shipped("paper-k0.75-twist.toml", &[kj[1], "time.periods=0.75", "time.average_periods=0.5"]);
+    let direct = gradients(&p, Method::Direct).expect("direct run");
+    let fd = gradients(&p, Method::FiniteDifference { step: 1e-5 }).expect("fd runs");
+    let w = worst(&direct, &fd);
+    eprintln!("kutta_joukowski: direct vs fd {w:.2e}");
+    assert!(w < 1e-6, "kutta_joukowski: direct vs fd {w:.2e}");
+}
+
 /// The same for all four modes as 7-knot splines (28 variables), on a coarse lattice
 /// and a short run to keep the test quick (4 x 6 panels, 30 steps).
 #[test]
@@ -85,19 +115,24 @@ fn analytical_matches_finite_differences_for_splines() {
 /// simulation: 1e-10 relative (both exact; they differ by roundoff in a different
 /// order of operations) for C_L, C_T, C_P, efficiency and every KS_i, at k = 0.1 and
 /// 0.75, twisted and untwisted, with a free wake, five free rows and a fixed wake; the
-/// values equal the f64 simulation's. (Not the Kutta–Joukowski model: it evaluates
-/// each bound segment at its own midpoint, where the kernel's value is 0 · 1/δ² and
-/// both derivatives are roundoff times 1e12; they agree to 4e-8 there.)
+/// values equal the f64 simulation's; and with Kutta–Joukowski forces, whose bound
+/// midpoints leave out their own segments (`push_split_lattice_segments`; before
+/// they did, the pair at a segment's own midpoint was roundoff over the guard core,
+/// and the methods agreed to 4e-8 there).
 #[test]
 fn direct_matches_dual_numbers_for_sinusoids() {
     let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
-    let cases: [(&str, &[&str]); 6] = [
+    let cases: [(&str, &[&str]); 7] = [
         ("paper-k0.1-twist.toml", &[]),
         ("paper-k0.1.toml", &untwisted),
         ("paper-k0.75-twist.toml", &[]),
         ("paper-k0.75.toml", &untwisted),
         ("paper-k0.75-twist.toml", &["wake.free_rows=5"]),
         ("paper-k0.1-twist.toml", &["wake.free=false"]),
+        (
+            "paper-k0.75-twist.toml",
+            &["loads.forces=\"kutta_joukowski\"", "time.periods=0.75", "time.average_periods=0.5"],
+        ),
     ];
     for (case, sets) in cases {
         let p = shipped(case, sets);
@@ -330,17 +365,14 @@ fn mixed_precision_cases_differentiate_the_direct_sums() {
 /// direct method and dual numbers, for C_L, C_T, C_P, efficiency and every KS_i: at
 /// k = 0.1 and 0.75, twisted and untwisted, with a free wake, five free rows, a fixed
 /// wake, the full span without images, the pressure power model, Kutta–Joukowski
-/// forces and the 28 spline knots. Kutta–Joukowski evaluates each bound segment at
-/// its own midpoint, where `D = P (P + S) + δ²|r0|²` holds the cancellation
-/// `P + S ≈ 1e-16 P` beside the guard core's `1e-12 |r0|²`: every method's
-/// derivative of those pairs carries roundoff times 1e12, so there the methods agree
-/// to 1e-5 (measured 1.5e-6 adjoint against direct; direct against dual numbers
-/// 4e-8). The values are the `f64` simulation's, bit for bit.
+/// forces (whose bound midpoints leave out their own segments; with them in, the
+/// methods agreed to only 1.5e-6 there) and the 28 spline knots. The values are the
+/// `f64` simulation's, bit for bit.
 #[test]
 fn adjoint_matches_the_direct_method() {
     let untwisted = ["morphing.twist1.amplitude_deg=0", "morphing.twist1.phase_deg=90"];
     let short = ["time.periods=0.75", "time.average_periods=0.5"];
-    let cases: [(&str, &[&str], f64); 9] = [
+    let cases: [(&str, &[&str], f64); 10] = [
         ("paper-k0.1-twist.toml", &[], 1e-10),
         ("paper-k0.1.toml", &untwisted, 1e-10),
         ("paper-k0.75-twist.toml", &[], 1e-10),
@@ -348,7 +380,12 @@ fn adjoint_matches_the_direct_method() {
         ("paper-k0.75-twist.toml", &["wake.free_rows=5"], 1e-10),
         ("paper-k0.1-twist.toml", &["wake.free=false"], 1e-10),
         ("paper-k0.75-twist.toml", &["wake.symmetry=false", "loads.power=\"pressure\"", short[0], short[1]], 1e-10),
-        ("paper-k0.75-twist.toml", &["loads.forces=\"kutta_joukowski\"", short[0], short[1]], 1e-5),
+        ("paper-k0.75-twist.toml", &["loads.forces=\"kutta_joukowski\"", short[0], short[1]], 1e-10),
+        (
+            "paper-k0.75-twist.toml",
+            &["loads.forces=\"kutta_joukowski\"", "wake.symmetry=false", short[0], short[1]],
+            1e-10,
+        ),
         ("paper-k0.75-spline28.toml", &[], 1e-10),
     ];
     let mut differs = false;

@@ -98,8 +98,8 @@ impl<T: Real> Lattice<T> {
 ///
 /// Spanwise segment on corner row `r` from column `j` to `j+1`:
 /// `Γ[r][j] − Γ[r−1][j]`; chordwise segment on column `j` from row `r` to `r+1`:
-/// `Γ[r][j−1] − Γ[r][j]` (missing rings count as zero). `skip_last_row` leaves out
-/// the last spanwise row (used by Kutta–Joukowski, where the trailing row is wake).
+/// `Γ[r][j−1] − Γ[r][j]` (missing rings count as zero). With `mirror`, each segment is
+/// followed by its image in y = 0.
 #[allow(clippy::too_many_arguments)]
 pub fn push_lattice_segments<T: Real>(
     corners: &[Vec3<T>],
@@ -110,6 +110,51 @@ pub fn push_lattice_segments<T: Real>(
     spanwise: Option<&mut Segments<T>>,
     chordwise: Option<&mut Segments<T>>,
 ) {
+    push_edges(corners, gamma, [rows, cols], mirror, spanwise, chordwise, None);
+}
+
+/// [`push_lattice_segments`] with each bound segment (every chordwise one, and every
+/// spanwise one but the trailing row's, which is shed vorticity) split at its
+/// midpoint into two halves of its circulation, and the midpoints pushed to `mids`
+/// in the order of the segments (the bound spanwise row by row, then the chordwise):
+/// the Kutta–Joukowski forces' evaluation points.
+///
+/// A midpoint is then an end of both halves of its own segment (and, on the symmetry
+/// plane, of its image's), where every kernel's value is exactly zero; summed with no
+/// core, as the Kutta–Joukowski forces sum it, so is every derivative (a core leaves
+/// there terms of order 1/δ² in the point's and the end's motion, which cancel only to
+/// their rounding). The whole segment would give there the rounding of `r1 × r2`
+/// over the bound vortex's guard core: about 1e-5 `Γ/c`, zero in exact arithmetic,
+/// its bits following the design's last bits. Anywhere else the two halves induce
+/// what the segment does (Biot–Savart adds along a line), up to rounding and the
+/// guard core's share, about `(δ/d)²` at a distance `d`: parts in 1e10 a tenth of a
+/// chord away.
+#[allow(clippy::too_many_arguments)]
+pub fn push_split_lattice_segments<T: Real>(
+    corners: &[Vec3<T>],
+    gamma: &[T],
+    rows: usize,
+    cols: usize,
+    mirror: bool,
+    spanwise: &mut Segments<T>,
+    chordwise: &mut Segments<T>,
+    mids: &mut Vec<Vec3<T>>,
+) {
+    mids.clear();
+    push_edges(corners, gamma, [rows, cols], mirror, Some(spanwise), Some(chordwise), Some(mids));
+}
+
+/// The edges of [`push_lattice_segments`], the bound ones split at their midpoints
+/// if `mids` is given (the midpoints numbered after the nodes, spanwise first).
+fn push_edges<T: Real>(
+    corners: &[Vec3<T>],
+    gamma: &[T],
+    [rows, cols]: [usize; 2],
+    mirror: bool,
+    spanwise: Option<&mut Segments<T>>,
+    chordwise: Option<&mut Segments<T>>,
+    mut mids: Option<&mut Vec<Vec3<T>>>,
+) {
     let (pr, pc) = (rows.saturating_sub(1), cols - 1);
     let g = |r: isize, j: isize| -> T {
         if r < 0 || j < 0 || r as usize >= pr || j as usize >= pc {
@@ -119,25 +164,44 @@ pub fn push_lattice_segments<T: Real>(
         }
     };
     let at = |r: usize, j: usize| corners[r * cols + j];
-    // Vertex numbers: the set's first new vertex plus the node's index.
-    let id = |first: u32, r: usize, j: usize| first + (r * cols + j) as u32;
+    // Vertex numbers: the set's first new vertex plus the node's index, then the
+    // midpoints' (the `k`-th bound edge's).
+    let count = corners.len() + if mids.is_some() { pr * pc + pr * cols } else { 0 };
+    let node = |first: u32, r: usize, j: usize| first + (r * cols + j) as u32;
+    let mid = |first: u32, k: usize| first + (corners.len() + k) as u32;
+    // The edge `a -> b` from vertex `ia` to `ib`; split at its midpoint, vertex `im`,
+    // if it is bound and the midpoints are asked for.
+    let mut push = |s: &mut Segments<T>, [a, b]: [Vec3<T>; 2], gamma: T, [ia, ib]: [u32; 2], im: Option<u32>| match (
+        mids.as_deref_mut(),
+        im,
+    ) {
+        (Some(mids), Some(im)) => {
+            let m = (a + b) * T::from_f64(0.5);
+            mids.push(m);
+            s.push_lattice_edge(a, m, gamma, [ia, im], mirror);
+            s.push_lattice_edge(m, b, gamma, [im, ib], mirror);
+        }
+        _ => s.push_lattice_edge(a, b, gamma, [ia, ib], mirror),
+    };
     if let Some(s) = spanwise {
-        let first = s.begin_lattice(corners.len());
+        let first = s.begin_lattice(count);
         for r in 0..rows {
             for j in 0..pc {
                 let (ri, ji) = (r as isize, j as isize);
-                let ends = [id(first, r, j), id(first, r, j + 1)];
-                s.push_lattice_edge(at(r, j), at(r, j + 1), g(ri, ji) - g(ri - 1, ji), ends, mirror);
+                let ends = [node(first, r, j), node(first, r, j + 1)];
+                let im = (r < pr).then(|| mid(first, r * pc + j));
+                push(s, [at(r, j), at(r, j + 1)], g(ri, ji) - g(ri - 1, ji), ends, im);
             }
         }
     }
     if let Some(s) = chordwise {
-        let first = s.begin_lattice(corners.len());
+        let first = s.begin_lattice(count);
         for r in 0..pr {
             for j in 0..cols {
                 let (ri, ji) = (r as isize, j as isize);
-                let ends = [id(first, r, j), id(first, r + 1, j)];
-                s.push_lattice_edge(at(r, j), at(r + 1, j), g(ri, ji - 1) - g(ri, ji), ends, mirror);
+                let ends = [node(first, r, j), node(first, r + 1, j)];
+                let im = mid(first, pr * pc + r * cols + j);
+                push(s, [at(r, j), at(r + 1, j)], g(ri, ji - 1) - g(ri, ji), ends, Some(im));
             }
         }
     }
@@ -195,6 +259,73 @@ mod tests {
         add_induced(&b, &pts, 0.0, &mut vb);
         for k in 0..2 {
             assert!((va.get(k) - vb.get(k)).norm() < 1e-13, "{:?} vs {:?}", va.get(k), vb.get(k));
+        }
+    }
+
+    /// The split lattice ([`push_split_lattice_segments`]) at each bound segment's
+    /// midpoint induces what the whole segments do without that one (and without its
+    /// image, which lies on the same line at the root): against the pairs summed one
+    /// by one, with and without images, on a cambered lattice whose root column is
+    /// on y = 0; and elsewhere what the whole segments do. With no core, different
+    /// orders of the same sums: 1e-13 of the largest velocity. With the bound
+    /// vortices' guard core (δ = 1e-6 chord), 1e-9: the core term `δ²|r0|²` moves a
+    /// velocity at distance `d` from a segment by about `(δ/d)²` of it, and is not
+    /// additive along a line, so the halves' share differs from the whole's (here
+    /// 1.2e-10 at the point 0.05 from the lattice).
+    #[test]
+    fn split_segments_leave_out_each_midpoints_own_segment() {
+        use crate::core::biot_savart::{add_induced_sets, segment_velocity};
+        let (rows, cols) = (4, 5);
+        let mut corners = Vec::new();
+        for i in 0..rows {
+            for j in 0..cols {
+                let (x, y) = (i as f64 * 0.3 + 0.01 * j as f64, j as f64 * 0.4);
+                corners.push(Vec3::new(x, y, 0.05 * (x * y).sin() + 0.02 * x * x));
+            }
+        }
+        let gamma: Vec<f64> = (0..(rows - 1) * (cols - 1)).map(|k| 1.0 + 0.1 * k as f64).collect();
+        for (mirror, guard2, tol) in
+            [(false, 0.0, 1e-13), (true, 0.0, 1e-13), (false, 1e-12, 1e-9), (true, 1e-12, 1e-9)]
+        {
+            let (mut span, mut chord, mut mids) = (Segments::new(), Segments::new(), Vec::new());
+            push_split_lattice_segments(&corners, &gamma, rows, cols, mirror, &mut span, &mut chord, &mut mids);
+            let (mut wspan, mut wchord) = (Segments::new(), Segments::new());
+            push_lattice_segments(&corners, &gamma, rows, cols, mirror, Some(&mut wspan), Some(&mut wchord));
+            // The bound segments, in the midpoints' order: index in its set, and
+            // whether its image is on its line.
+            let per = if mirror { 2 } else { 1 };
+            let bound_span = (0..(rows - 1) * (cols - 1)).map(|k| (0, per * k, false));
+            let bound_chord = (0..(rows - 1) * cols).map(|k| (1, per * k, mirror && k % cols == 0));
+            let own: Vec<_> = bound_span.chain(bound_chord).collect();
+            assert_eq!(mids.len(), own.len());
+            let mut pts = Points::default();
+            pts.assign(&mids);
+            pts.push(Vec3::new(0.45, 0.7, 0.3));
+            pts.push(Vec3::new(0.3, 0.2, -0.05));
+            let mut v = Velocities::default();
+            v.zeroed(pts.len());
+            add_induced_sets(&[&span, &chord], &pts, guard2, &mut v);
+            let whole = [&wspan, &wchord];
+            let (mut largest, mut worst): (f64, f64) = (0.0, 0.0);
+            for i in 0..pts.len() {
+                let p = Vec3::new(pts.x[i], pts.y[i], pts.z[i]);
+                let mut u = Vec3::zero();
+                for (set, segs) in whole.iter().enumerate() {
+                    for j in 0..segs.len() {
+                        let left_out =
+                            own.get(i).is_some_and(|&(s, k, image)| s == set && (j == k || (image && j == k + 1)));
+                        if !left_out {
+                            u += segment_velocity(p, segs.a(j), segs.b(j), segs.gamma(j), guard2);
+                        }
+                    }
+                }
+                largest = largest.max(u.norm());
+                worst = worst.max((v.get(i) - u).norm());
+            }
+            assert!(
+                largest > 0.1 && worst < tol * largest,
+                "mirror {mirror}, core {guard2}: off by {worst:e} of {largest:e}"
+            );
         }
     }
 }

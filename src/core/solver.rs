@@ -24,7 +24,7 @@ use super::biot_savart::{
 use super::estimate::{Estimate, Size};
 use super::geometry::BodyMesh;
 use super::kinematics::{Pose, nodes_to_world};
-use super::lattice::{Lattice, full_span, push_lattice_segments};
+use super::lattice::{Lattice, full_span, push_lattice_segments, push_split_lattice_segments};
 use super::loads::{Means, PanelInputs, StepLoads, ks, paper_panel};
 use super::lu::Factor;
 use super::lu::{DenseLu, FaerLu};
@@ -459,8 +459,17 @@ impl<T: Scalar> Simulation<T> {
         // The panel loop runs for either force model: it gives the pressure jump and
         // the Eq 9 power that every run reports.
         if p.forces == ForceModel::KuttaJoukowski {
-            (force, p_force) =
-                kutta_joukowski(s, cur, prev, [self.guard2, self.core2], (&p.biot_savart, i), rho, inv_dt, flight);
+            (force, p_force) = kutta_joukowski(
+                s,
+                cur,
+                prev,
+                mirror,
+                [self.guard2, self.core2],
+                (&p.biot_savart, i),
+                rho,
+                inv_dt,
+                flight,
+            );
         }
         let halves = T::from_f64(if mirror { 2.0 } else { 1.0 });
         let qs = T::from_f64(p.dynamic_pressure_pa() * p.reference_area_m2());
@@ -602,14 +611,17 @@ fn panel_dimensions<T: Scalar>(nodes: &[Vec3<T>], rows: usize, cols: usize, span
 
 /// Kutta–Joukowski forces: `ρ Γ (u × l)` on every bound segment (the trailing row,
 /// a quarter panel behind the trailing edge, is shed vorticity and carries none), `u`
-/// the fluid velocity relative to the segment's midpoint; plus `ρ dΓ/dt A n` per ring.
-/// `cores`: the bound vortices' guard and the wake core (radius², m²); `far`: how the
-/// wake's sums run, and the step. Returns the force (N) and the force-based power (W).
+/// the fluid velocity relative to the segment's midpoint, induced by every other
+/// segment ([`push_split_lattice_segments`]); plus `ρ dΓ/dt A n` per ring.
+/// `mirror`: whether the wing's sets carry images in y = 0; `cores`: the bound
+/// vortices' guard and the wake core (radius², m²); `far`: how the wake's sums run,
+/// and the step. Returns the force (N) and the force-based power (W).
 #[allow(clippy::too_many_arguments)]
 fn kutta_joukowski<T: Scalar>(
     s: &mut Scratch<T>,
     cur: &Frame<T>,
     prev: &Frame<T>,
+    mirror: bool,
     cores: [T; 2],
     (far, step): (&super::biot_savart::FarField, usize),
     rho: T,
@@ -629,13 +641,22 @@ fn kutta_joukowski<T: Scalar>(
     let bound_chord =
         (0..chord.len()).map(|k| (chord.a(k), chord.b(k), chord.gamma(k), (pchord.a(k) + pchord.b(k)) * half));
     let segs: Vec<_> = bound_span.chain(bound_chord).collect();
-    s.pts.clear();
-    for &(a, b, _, _) in &segs {
-        s.pts.push((a + b) * half);
-    }
     s.vel.zeroed(segs.len());
     let [guard2, core2] = cores;
-    add_induced_sets(&[&s.wing_span, &s.wing_chord, &s.wake_attached], &s.pts, guard2, &mut s.vel);
+    // The wing's segments with each bound one split at its midpoint, the point where
+    // its force takes the velocity: there it (and its image, on the symmetry plane)
+    // induces exactly zero, the kernels' value at a segment's own end. Without the
+    // bound vortices' guard core: at a segment's end the core leaves derivative terms
+    // of order 1/δ² (δ = 1e-6 chord) in the point's motion and in the end's, which
+    // cancel only to their rounding; with none, every kernel gives zero there, in
+    // the value and in each derivative. (No midpoint lies on another bound line; the
+    // core changes the velocities elsewhere by about (δ/d)², parts in 1e10.)
+    let (mut wing_span, mut wing_chord, mut mids) = (Segments::new(), Segments::new(), Vec::new());
+    push_split_lattice_segments(&lat.rings, &cur.gamma, rows, cols, mirror, &mut wing_span, &mut wing_chord, &mut mids);
+    debug_assert_eq!(mids.len(), segs.len());
+    s.pts.assign(&mids);
+    add_induced_sets(&[&wing_span, &wing_chord], &s.pts, T::from_f64(0.0), &mut s.vel);
+    add_induced(&s.wake_attached, &s.pts, guard2, &mut s.vel);
     induce_at(far, &mut s.choices[3], step, &[&s.wake_span, &s.wake_chord], &s.pts, core2, &mut s.vel);
     let mut force = Vec3::zero();
     let mut power = T::from_f64(0.0);

@@ -42,11 +42,28 @@ enum Command {
     Sweep(sweep::Args),
 }
 
+impl Command {
+    /// Arguments the parser takes one by one but that do not go together: one line
+    /// naming them, or `Ok` (checked before a command runs, and on a sweep's `args`
+    /// before its points run).
+    fn check_together(&self) -> Result<(), String> {
+        match self {
+            Command::Gradient(a) => a.check_together(),
+            Command::Optimize(a) => a.check_together(),
+            _ => Ok(()),
+        }
+    }
+}
+
 fn main() {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => exit_on_argument_error(e),
     };
+    if let Some(Err(said)) = cli.command.as_ref().map(Command::check_together) {
+        tell!("error: {said}");
+        std::process::exit(1);
+    }
     commands::interrupt::install();
     if let Err(e) = dispatch(cli.command) {
         tell!("error: {e:#}");

@@ -68,14 +68,35 @@ fn default_output_folder_is_fresh_and_runs_are_not_overwritten() {
 
 /// Each bad input: exit code 1, one line on stderr naming the culprit, no panic,
 /// no summary written.
+/// Run `args` with `--out` a folder named after `what` in `dir`: it must exit 1 with
+/// one line on stderr. That line, and the folder.
+fn refused_in_one_line(dir: &Path, what: &str, args: &[&str]) -> (String, std::path::PathBuf) {
+    let out = dir.join(what.replace(' ', "_"));
+    let mut args = args.to_vec();
+    args.extend(["--out", out.to_str().expect("utf-8")]);
+    let o = flapwing(&args, dir);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{what}: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{what}: one line, got {err}");
+    (err, out)
+}
+
 #[test]
 fn bad_input_gives_one_clear_line() {
     let dir = tempfile::tempdir().expect("temp dir");
     let broken = dir.path().join("broken.toml");
     std::fs::write(&broken, "[wing\naspect_ratio = 6\n").expect("write");
     let paper = case("paper-k0.1.toml");
-    let cases: [(&str, &[&str], &str); 9] = [
+    let cases: [(&str, &[&str], &str); 12] = [
         ("missing file", &["simulate", "no-such-case.toml"], "no-such-case.toml"),
+        // Arguments that would be ignored where they were given.
+        ("step without fd", &["gradient", &paper, "--step", "1e-4"], "--step 0.0001 applies to --method fd only"),
+        (
+            "step with direct",
+            &["gradient", &paper, "--method", "adjoint", "--step", "1e-4"],
+            "--method adjoint is exact",
+        ),
+        ("seed of one start", &["optimize", &paper, "--seed", "3"], "--seed 3 seeds the random starts"),
         ("broken TOML", &["simulate", broken.to_str().expect("utf-8")], "line 1"),
         ("unknown key", &["simulate", &paper, "--set", "wing.span=3"], "wing.span"),
         ("wrong type", &["simulate", &paper, "--set", "mesh.chordwise=\"six\""], "mesh.chordwise"),
@@ -86,13 +107,7 @@ fn bad_input_gives_one_clear_line() {
         ("half a step", &["simulate", &paper, "--set", "time.periods=1.2626"], "time.periods"),
     ];
     for (what, args, culprit) in cases {
-        let out = dir.path().join(what.replace(' ', "_"));
-        let mut args = args.to_vec();
-        args.extend(["--out", out.to_str().expect("utf-8")]);
-        let o = flapwing(&args, dir.path());
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{what}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{what}: one line, got {err}");
+        let (err, out) = refused_in_one_line(dir.path(), what, args);
         assert!(err.contains(culprit), "{what}: names {culprit}: {err}");
         assert!(!err.contains("panicked"), "{what}: {err}");
         assert!(!out.join("summary.json").exists(), "{what}: no summary");
@@ -298,6 +313,10 @@ fn study_writes_the_table_and_warm_starts_each_row_from_the_earlier_optima() {
         dir.path(),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Each row is named as the other commands name a shipped case (an installed
+    // binary has no assets/ folder to point at).
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("table3-row2.toml") && !said.contains("assets/"), "{said}");
     let table = std::fs::read_to_string(out.join("table.csv")).expect("table.csv");
     let rows: Vec<&str> = table.lines().collect();
     assert_eq!(rows.len(), 4, "header + rows 1, 2, 4: {table}");
@@ -716,4 +735,25 @@ fn an_impossible_result_names_an_absurd_taper_ratio() {
     assert!(!warnings.is_empty(), "no warning for C_L {}", s["CL"]);
     let named = warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("taper ratio 1.000e2 is outside"));
     assert!(named, "{warnings:?}");
+}
+
+/// A value thousands of characters long is cut in the error that names it (as the
+/// case keys and `--set` values are): one line, the value's start and its length.
+#[test]
+fn long_values_are_cut_in_messages() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let long = "7,".repeat(2000);
+    let paper = case("paper-k0.75-twist.toml");
+    let cases: [(&str, &[&str], &str); 5] = [
+        ("study rows", &["study", "table3", "--rows", &long], "--rows \"7,7,"),
+        ("study table", &["study", &long], "study \"7,7,"),
+        ("converge levels", &["converge", &paper, "--levels", &long], "--levels \"7,7,"),
+        ("gradient variable", &["gradient", &paper, "--variable", &long], "--variable 7,7,"),
+        ("render size", &["render", &paper, "--size", &long], "--size \"7,7,"),
+    ];
+    for (what, args, start) in cases {
+        let (err, _) = refused_in_one_line(dir.path(), what, args);
+        assert!(err.contains(start) && err.contains("characters)"), "{what}: {err}");
+        assert!(err.len() < 500, "{what}: {} characters: {err}", err.len());
+    }
 }

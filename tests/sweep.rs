@@ -351,6 +351,17 @@ fn bad_sweeps_are_refused_before_anything_runs() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("--step") && stderr(&o).contains("positive"), "{}", stderr(&o));
     assert!(!root.join("step").exists(), "nothing written");
+    // And the arguments that only go together: a step for an exact method.
+    std::fs::write(
+        root.join("step.toml"),
+        "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [\"--step\", \"1e-4\"]\n\
+         [axes]\n\"flight.reduced_frequency\" = [0.5]\n",
+    )
+    .expect("write");
+    let o = flapwing(&["sweep", "step.toml", "--out", "step"], root);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("step.toml: args: --step 0.0001 applies to --method fd only"), "{}", stderr(&o));
+    assert!(!root.join("step").exists(), "nothing written");
     // A base case changed since: refused before anything is written, so the folder
     // stays as the first sweep left it.
     let base = root.join("base.toml");

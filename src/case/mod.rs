@@ -13,6 +13,7 @@ pub mod edit;
 mod overrides;
 mod resolve;
 pub(crate) mod shape;
+pub use shape::cut;
 
 use overrides::{apply_override, syntax_error};
 

@@ -94,7 +94,7 @@ pub(super) fn plain(message: &str) -> String {
 }
 
 /// `s` cut to about `n` characters (with an ellipsis and the length when cut).
-pub(crate) fn cut(s: &str, n: usize) -> String {
+pub fn cut(s: &str, n: usize) -> String {
     if s.chars().count() <= n {
         return s.to_string();
     }

@@ -55,13 +55,14 @@ fn refined(n: usize, factor: f64) -> Option<usize> {
 pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
     let (base, path) = super::open(&case, &set)?;
     let path = path.as_path();
+    let said = flapwing::case::cut(&format!("{levels:?}"), 40);
     let factors: Vec<f64> = levels
         .split(',')
         .map(|s| s.trim().parse::<f64>().ok().filter(|f| f.is_finite() && *f > 0.0))
         .collect::<Option<_>>()
-        .with_context(|| format!("--levels {levels:?}: expected refinement factors like 1,1.5,2"))?;
+        .with_context(|| format!("--levels {said}: expected refinement factors like 1,1.5,2"))?;
     if factors.len() < 2 || factors.windows(2).any(|w| w[1] <= w[0]) {
-        bail!("--levels {levels:?}: give two or more factors, increasing (coarsest first), e.g. 1,1.5,2");
+        bail!("--levels {said}: give two or more factors, increasing (coarsest first), e.g. 1,1.5,2");
     }
     let p = base.resolve()?;
     let (nc, ns, spp) = (base.mesh.chordwise, base.mesh.spanwise, p.time.steps_per_period);

@@ -26,9 +26,10 @@ pub struct Args {
     /// run per variable: the reference) or `fd` (central differences).
     #[arg(long, default_value = "direct", value_parser = ["direct", "adjoint", "dual", "fd"])]
     method: String,
-    /// Finite-difference step in the variables' units (deg or chords).
-    #[arg(long, default_value_t = 1e-5, value_parser = positive_step)]
-    step: f64,
+    /// Finite-difference step of `--method fd`, in the variables' units (deg or
+    /// chords) [default: 1e-5].
+    #[arg(long, value_parser = positive_step)]
+    step: Option<f64>,
     /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: the
     /// direct method seeded per step, one run per mode and 32 steps).
     #[arg(long)]
@@ -44,6 +45,23 @@ pub struct Args {
     force: bool,
     #[command(flatten)]
     budget: Budget,
+}
+
+/// Central differences' step when `--step` is not given (deg or chords).
+const FD_STEP: f64 = 1e-5;
+
+impl Args {
+    /// `--step` with a method other than `fd` is refused: the exact methods take no
+    /// step, and a step given there would be ignored.
+    pub fn check_together(&self) -> Result<(), String> {
+        match self.step {
+            Some(h) if self.method != "fd" => Err(format!(
+                "--step {h} applies to --method fd only (--method {} is exact and takes no step)",
+                self.method
+            )),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// `--step`: a positive finite number (checked by the parser, so that a sweep's
@@ -65,7 +83,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
         "direct" => Method::Direct,
         "adjoint" => Method::Adjoint,
         "dual" => Method::Dual,
-        "fd" => Method::FiniteDifference { step },
+        "fd" => Method::FiniteDifference { step: step.unwrap_or(FD_STEP) },
         other => bail!("--method: `{other}` is not one of direct, adjoint, dual, fd"),
     };
     let asked = method;
@@ -87,6 +105,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     }
     let names: Vec<&str> = all.iter().map(|v| v.name.as_str()).collect();
     if let Some(bad) = only.iter().find(|n| !names.contains(&n.as_str())) {
+        let bad = flapwing::case::cut(bad, 60);
         bail!("--variable {bad}: no such design variable in {}; it has: {}", path.display(), names.join(", "));
     }
     // Only the variables asked for are differentiated (in the case's order).

@@ -33,9 +33,9 @@ pub struct Args {
     /// of each bound, each run with up to --max-iter evaluations; the best is kept.
     #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
     starts: usize,
-    /// Seed of the random starts.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Seed of the random starts (with --starts above 1) [default: 0].
+    #[arg(long)]
+    seed: Option<u64>,
     /// Output folder (default: a fresh runs/<case>-optimize-NNN).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -46,11 +46,24 @@ pub struct Args {
     budget: Budget,
 }
 
+impl Args {
+    /// `--seed` with a single start is refused: there is no random start for it to
+    /// seed, and it would be ignored.
+    pub fn check_together(&self) -> Result<(), String> {
+        match self.seed {
+            Some(seed) if self.starts == 1 => {
+                Err(format!("--seed {seed} seeds the random starts: it needs --starts above 1"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
 /// Optimize the case; write its folder ([`optimize_case`]); print each start's and the
 /// kept design's one-line summary and the warnings. Interrupted (Ctrl-C, SIGTERM), it
 /// writes the best design so far and exits with [`interrupt::EXIT_CODE`].
 pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, budget }: Args) -> Result<()> {
-    let starts = Starts { count: starts, seed };
+    let starts = Starts { count: starts, seed: seed.unwrap_or(0) };
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let warm = warm_start.as_deref().map(|w| Case::load(w, &[])).transpose()?;

@@ -47,11 +47,14 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
     let t = match table.as_str() {
         "table2" => 2,
         "table3" => 3,
-        _ => bail!("study {table:?}: expected table2 or table3"),
+        _ => bail!("study {}: expected table2 or table3", flapwing::case::cut(&format!("{table:?}"), 40)),
     };
     let rows: Vec<usize> = rows
         .split(',')
-        .map(|r| r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {rows:?}: expected row numbers like 1,2,3")))
+        .map(|r| {
+            let said = flapwing::case::cut(&format!("{rows:?}"), 40);
+            r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {said}: expected row numbers like 1,2,3"))
+        })
         .collect::<Result<_>>()?;
     if let Some(bad) = rows.iter().find(|r| !(1..=6).contains(*r)) {
         bail!("--rows: row {bad} does not exist (1..=6)");
@@ -76,31 +79,28 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
     // optimize.variables` names are checked against the ones the row will have.
     let mut earlier: Vec<Case> = Vec::new();
     for &r in &rows {
-        if let Some(text) = flapwing::cases::shipped(&format!("table{t}-row{r}")) {
-            let path = PathBuf::from(format!("assets/cases/table{t}-row{r}.toml"));
-            let mut case = Case::from_toml_str(text, &path.display().to_string(), &set)?;
-            if r != 1 {
-                for e in &earlier {
-                    carry_schedules(e, &mut case);
-                }
-                earlier.push(case.clone());
+        let (mut case, path) = shipped_row(t, r, &set)?;
+        if r != 1 {
+            for e in &earlier {
+                carry_schedules(e, &mut case);
             }
-            if let Some(w) = warm_for(&warm, r) {
-                let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
-                if k != own {
-                    tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", w.file.display());
-                }
-            }
-            let params = case.resolve()?;
-            let variables = flapwing::core::sensitivity::design_variables(&params);
-            if r != 1 {
-                flapwing::core::optimize::known_variables(&case.optimize.variables, &variables)
-                    .with_context(|| format!("{} (row {r})", path.display()))?;
-            }
-            let directions = if r == 1 { 0 } else { variables.len() };
-            let record = flapwing::core::sensitivity::preferred_method_bytes(&params, directions);
-            super::within_budget_with(&path, &params, directions, record, budget)?;
+            earlier.push(case.clone());
         }
+        if let Some(w) = warm_for(&warm, r) {
+            let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
+            if k != own {
+                tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", w.file.display());
+            }
+        }
+        let params = case.resolve()?;
+        let variables = flapwing::core::sensitivity::design_variables(&params);
+        if r != 1 {
+            flapwing::core::optimize::known_variables(&case.optimize.variables, &variables)
+                .with_context(|| format!("{} (row {r})", path.display()))?;
+        }
+        let directions = if r == 1 { 0 } else { variables.len() };
+        let record = flapwing::core::sensitivity::preferred_method_bytes(&params, directions);
+        super::within_budget_with(&path, &params, directions, record, budget)?;
     }
     let run = RunDir::new(out.as_deref(), Path::new(&table), "-study", force)?;
     interrupt::polled();
@@ -234,6 +234,17 @@ pub struct StudyRow {
     pub interrupted: bool,
 }
 
+/// Row `r` of table `t`, a shipped case (built into the binary, `flapwing::cases`, so
+/// an installed `flapwing` runs the study anywhere), with `set` applied, and the path
+/// that names it in messages and summaries (`table3-row2.toml`, as the other commands
+/// name a shipped case).
+fn shipped_row(t: u8, r: usize, set: &[String]) -> Result<(Case, PathBuf)> {
+    let path = PathBuf::from(format!("table{t}-row{r}.toml"));
+    let text = flapwing::cases::shipped(&path.display().to_string())
+        .with_context(|| format!("{}: not a shipped case", path.display()))?;
+    Ok((Case::from_toml_str(text, &format!("{} (shipped)", path.display()), set)?, path))
+}
+
 /// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started
 /// from its case with the schedules of the earlier optima carried in (the latest
 /// optimum of each mode; sinusoids sampled into spline knots). Writes
@@ -261,13 +272,7 @@ pub fn study(
         if !(1..=6).contains(&r) {
             bail!("--rows: row {r} does not exist (1..=6)");
         }
-        // The shipped cases are built into the binary (`flapwing::cases`), so an installed
-        // `flapwing` runs the study anywhere; the path names them in messages and
-        // summaries.
-        let path = PathBuf::from(format!("assets/cases/table{table}-row{r}.toml"));
-        let text = flapwing::cases::shipped(&format!("table{table}-row{r}"))
-            .with_context(|| format!("{}: not a shipped case", path.display()))?;
-        let mut case = Case::from_toml_str(text, &path.display().to_string(), set)?;
+        let (mut case, path) = shipped_row(table, r, set)?;
         let title = case.title.clone().unwrap_or_else(|| format!("row {r}"));
         let row = format!("row{r}");
         let row_dir = dir.join(&row);

@@ -122,6 +122,7 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
                 }
                 if let Some((_, bad)) = variables.iter().find(|(_, v)| !all.iter().any(|d| d.name == *v)) {
                     let names: Vec<&str> = all.iter().map(|d| d.name.as_str()).collect();
+                    let bad = flapwing::case::cut(bad, 60);
                     bail!("{}: args: --variable {bad}: no such design variable; it has: {}", name(), names.join(", "));
                 }
                 all.len()
@@ -337,8 +338,13 @@ fn command_args(
     let mut argv: Vec<String> =
         vec!["flapwing".into(), spec.command.name().into(), "case.toml".into(), "--out".into(), "result".into()];
     argv.extend(extra.iter().cloned());
-    if let Err(e) = <crate::Cli as clap::Parser>::try_parse_from(&argv) {
-        bail!("{file}: args: {}", super::one_line(&e));
+    match <crate::Cli as clap::Parser>::try_parse_from(&argv) {
+        Err(e) => bail!("{file}: args: {}", super::one_line(&e)),
+        Ok(cli) => {
+            if let Some(Err(said)) = cli.command.as_ref().map(crate::Command::check_together) {
+                bail!("{file}: args: {said}");
+            }
+        }
     }
     Ok((extra, warm))
 }

@@ -116,7 +116,8 @@ pub fn parse_size(s: &str) -> Result<(u32, u32)> {
         let (w, h) = (w.trim().parse().ok()?, h.trim().parse().ok()?);
         (w > 0 && h > 0 && w <= 8192 && h <= 8192).then_some((w, h))
     };
-    parse().with_context(|| format!("--size {s:?}: expected WIDTHxHEIGHT, each 1..=8192, e.g. 1280x720"))
+    let said = crate::case::cut(&format!("{s:?}"), 40);
+    parse().with_context(|| format!("--size {said}: expected WIDTHxHEIGHT, each 1..=8192, e.g. 1280x720"))
 }
 
 /// Parse `azimuth,elevation,distance` (degrees, degrees, root chords).

@@ -245,3 +245,49 @@ fn playback_follows_the_loop_and_the_keys_step_through_stored_steps() {
     h.step();
     assert!(h.state().ui_state().loop_cycle && h.state().ui_state().view.is_none(), "the loop resumes");
 }
+
+/// Ask to close the window, as its close button does; the viewport commands of that
+/// frame.
+fn close(h: &mut Harness<'static, App>) -> Vec<egui::ViewportCommand> {
+    h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
+    h.step();
+    h.output().viewport_output[&egui::ViewportId::ROOT].commands.clone()
+}
+
+/// Closing with work that would be lost asks first (a user lost an edited design
+/// to the close button without a word): with nothing changed the close goes
+/// through; with an edit it is held and the prompt says what would be lost; "Keep
+/// working" keeps the window; "Save to … and close" writes the design, then closes.
+#[test]
+fn closing_with_unsaved_work_asks_first_and_can_save() {
+    if !common::has_adapter("closing_with_unsaved_work_asks_first_and_can_save") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join("mine.toml");
+    let mut h = harness();
+    h.state_mut().ui_state_mut().case_path = file.display().to_string();
+    h.run();
+    let cancelled = |c: &[egui::ViewportCommand]| c.contains(&egui::ViewportCommand::CancelClose);
+    assert!(!cancelled(&close(&mut h)), "nothing to lose: the window closes");
+    h.run();
+    assert!(h.query_by_label("Close flapwing?").is_none());
+    h.state_mut().ui_state_mut().case.flight.root_pitch_deg = 8.0;
+    assert!(cancelled(&close(&mut h)), "an edit not saved: the close is held");
+    h.run();
+    assert!(h.query_by_label("Close flapwing?").is_some(), "the prompt is up");
+    let lost = format!("The design has changes not saved to {}.", file.display());
+    assert!(h.query_by_label(&lost).is_some(), "it says what would be lost");
+    h.get_by_label("Keep working").click();
+    h.run();
+    assert!(h.query_by_label("Close flapwing?").is_none(), "kept working");
+    assert!(cancelled(&close(&mut h)));
+    h.run();
+    h.get_by_label(&format!("Save to {} and close", file.display())).click();
+    h.step();
+    let commands = h.output().viewport_output[&egui::ViewportId::ROOT].commands.clone();
+    assert!(commands.contains(&egui::ViewportCommand::Close), "{commands:?}");
+    let saved = Case::load(&file, &[]).expect("the design was saved");
+    assert_eq!(saved.flight.root_pitch_deg, 8.0);
+    assert!(h.state().unsaved().is_empty());
+}

@@ -402,3 +402,93 @@ fn gradient_bars_carry_their_scale_and_the_tooltip_its_slope() {
     let slope = format!("dη/d(knot) {:+.3e} per deg", g.efficiency.gradient[2]);
     assert!(h.query_by_label_contains(&slope).is_some(), "no tooltip with {slope}");
 }
+
+/// While an optimization runs the design is locked: its result becomes the design
+/// when it ends, so an edit made meanwhile was dropped from the panels while the
+/// solver ran it in place of the result (a user's report). Now a typed value, a
+/// knot's drag and Load send nothing, the panels say why, and the design is as it
+/// was; once the optimization has ended, the same edit is sent.
+#[test]
+fn the_design_is_locked_while_an_optimization_runs() {
+    let mut st = UiState::new(spline_case(), "case.toml");
+    st.optimizing = Some(ui::Progress::starting(20, false));
+    let state = State { ui: st, actions: Vec::new() };
+    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 1400.0)).build_ui_state(
+        |ui, s: &mut State| {
+            let mut a = ui::parameters(ui, &mut s.ui);
+            a.extend(ui::morphing(ui, &mut s.ui));
+            a.extend(ui::files(ui, &mut s.ui));
+            s.actions.extend(a);
+        },
+        state,
+    );
+    h.run();
+    assert_eq!(h.query_all_by_label(ui::LOCKED).count(), 2, "the Case and Morphing panels say why");
+    let before = h.state().ui.case.clone();
+    let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("a number field");
+    field.set_value_accesskit(0.5);
+    h.run();
+    let knot = h.get_by_label("twist1 knot 2").rect().center();
+    h.drag_at(knot);
+    h.run();
+    for i in 1..=10 {
+        h.hover_at(knot + egui::vec2(0.0, 3.0 * i as f32));
+        h.run();
+    }
+    h.drop_at(knot + egui::vec2(0.0, 30.0));
+    h.run();
+    h.get_by_label("Load").click();
+    h.run();
+    assert!(h.state().actions.is_empty(), "sent while locked: {:?}", h.state().actions);
+    assert_eq!(h.state().ui.case, before, "the design did not change");
+    assert_eq!(h.state().ui.committed, before, "nor the design last sent");
+    // The optimization ended: the panels take the edit again.
+    h.state_mut().ui.optimizing = None;
+    h.run();
+    assert_eq!(h.query_all_by_label(ui::LOCKED).count(), 0);
+    let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("a number field");
+    field.set_value_accesskit(0.5);
+    h.run();
+    let sent = set_cases(&h.state().actions);
+    assert_eq!(sent.len(), 1, "{:?}", h.state().actions);
+    assert_eq!(sent[0].flight.reduced_frequency, 0.5);
+}
+
+/// A sinusoid's fields follow the Case fields' rule (a user found them clamping in
+/// silence): an amplitude past its mode's Table 1 bound (twist2: ±20°) or text that
+/// is not a number is refused with its reason and not sent, the field back at the
+/// running design's value; a good value is sent once.
+#[test]
+fn a_sinusoids_fields_refuse_what_is_out_of_range_or_not_a_number() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/cases/paper-k0.75.toml");
+    let mut case = Case::load(std::path::Path::new(path), &[]).expect("case");
+    case.morphing.twist2.amplitude_deg = Some(10.0);
+    case.morphing.twist2.phase_deg = Some(90.0);
+    let mut h = morphing_harness(case);
+    h.run();
+    // Tab order: twist1's kind, twist2's kind, its amplitude, its phase.
+    let type_at = |h: &mut Harness<'static, State>, tabs: usize, label: &str, text: &str| {
+        for _ in 0..tabs {
+            h.key_press(egui::Key::Tab);
+            h.run();
+        }
+        h.get_by_role_and_label(egui::accesskit::Role::SpinButton, label).type_text(text);
+        h.run();
+        h.run();
+        h.key_press(egui::Key::Enter);
+        h.run();
+    };
+    type_at(&mut h, 3, "twist2 amplitude", "30");
+    assert!(set_cases(&h.state().actions).is_empty(), "{:?}", h.state().actions);
+    assert_eq!(h.state().ui.case.morphing.twist2.amplitude_deg, Some(10.0), "not clamped to 20");
+    let error = h.state().ui.error.clone().unwrap_or_default();
+    assert_eq!(error, "twist2 amplitude: 30 is outside the accepted -20 to 20; not sent");
+    type_at(&mut h, 4, "twist2 phase", "abc");
+    let why = h.state().ui.invalid.get("twist2 phase").cloned().unwrap_or_default();
+    assert!(why.contains("\u{201c}abc\u{201d} is not a finite number (accepted: -360 to 360)"), "{why}");
+    assert!(set_cases(&h.state().actions).is_empty());
+    type_at(&mut h, 3, "twist2 amplitude", "15");
+    let sent = set_cases(&h.state().actions);
+    assert_eq!(sent.len(), 1, "{:?}", h.state().actions);
+    assert_eq!(sent[0].morphing.twist2.amplitude_deg, Some(15.0));
+}

@@ -69,6 +69,12 @@ pub struct App {
     started: Instant,
     screenshot_requested: bool,
     screenshot: Arc<std::sync::Mutex<Option<Arc<egui::ColorImage>>>>,
+    /// The design as the window opened it, or as it was last saved or loaded.
+    saved: Case,
+    /// A close was asked for with work that would be lost: the prompt is up.
+    close_prompt: bool,
+    /// The user chose to close: the next close request goes through.
+    closing: bool,
 }
 
 impl App {
@@ -107,6 +113,7 @@ impl App {
         });
         Ok(Self {
             worker,
+            saved: case.clone(),
             st: UiState::new(case, path),
             snap: None,
             camera: None,
@@ -123,7 +130,86 @@ impl App {
             started: now,
             screenshot_requested: false,
             screenshot: Arc::default(),
+            close_prompt: false,
+            closing: false,
         })
+    }
+
+    /// What closing the window now would lose, in words: the design's changes since
+    /// it was opened, saved or loaded, and a running optimization's result.
+    pub fn unsaved(&self) -> Vec<String> {
+        let mut lost = Vec::new();
+        if self.st.case != self.saved {
+            lost.push(format!("the design has changes not saved to {}", self.st.case_path));
+        }
+        if self.st.optimizing.is_some() {
+            lost.push("an optimization is running, and its result would be lost".into());
+        }
+        lost
+    }
+
+    /// A close request (the window's close button, Alt+F4): with nothing to lose, or
+    /// once the user chose, it goes through; else it is held and the prompt asks.
+    /// Screenshots and measurements close themselves, without asking.
+    fn on_close_request(&mut self, ctx: &egui::Context) {
+        if !ctx.input(|i| i.viewport().close_requested()) {
+            return;
+        }
+        let automatic = self.options.screenshot.is_some() || self.options.measure.is_some();
+        if self.closing || automatic || self.unsaved().is_empty() {
+            return;
+        }
+        ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+        self.close_prompt = true;
+    }
+
+    /// The prompt: save and close, close anyway, or keep working.
+    fn ask_before_closing(&mut self, ctx: &egui::Context) {
+        if !self.close_prompt {
+            return;
+        }
+        let lost = self.unsaved();
+        if lost.is_empty() {
+            // Saved (or the optimization ended) meanwhile: nothing is lost any more.
+            self.close_prompt = false;
+            return;
+        }
+        let mut chosen = None;
+        egui::Modal::new(egui::Id::unique("close prompt")).show(ctx, |ui| {
+            ui.heading("Close flapwing?");
+            for l in &lost {
+                ui.label(format!("{}{}.", l[..1].to_uppercase(), &l[1..]));
+            }
+            ui.horizontal(|ui| {
+                if ui.button(format!("Save to {} and close", self.st.case_path)).clicked() {
+                    chosen = Some(CloseChoice::Save);
+                }
+                if ui.button("Close without saving").clicked() {
+                    chosen = Some(CloseChoice::Discard);
+                }
+                if ui.button("Keep working").clicked() {
+                    chosen = Some(CloseChoice::Keep);
+                }
+            });
+        });
+        match chosen {
+            Some(CloseChoice::Save) => {
+                self.apply(vec![Action::Save(PathBuf::from(&self.st.case_path))]);
+                // A save that failed leaves its error in the status bar and the prompt up.
+                if self.st.case == self.saved {
+                    self.close_now(ctx);
+                }
+            }
+            Some(CloseChoice::Discard) => self.close_now(ctx),
+            Some(CloseChoice::Keep) => self.close_prompt = false,
+            None => {}
+        }
+    }
+
+    fn close_now(&mut self, ctx: &egui::Context) {
+        self.close_prompt = false;
+        self.closing = true;
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
     }
 
     /// The newest snapshot the window has read.
@@ -171,12 +257,16 @@ impl App {
                 Action::Save(path) => {
                     let text = self.st.case.to_toml_string();
                     match output::write_atomic(&path, text.as_bytes()) {
-                        Ok(()) => self.st.status = format!("saved {}", path.display()),
+                        Ok(()) => {
+                            self.st.status = format!("saved {}", path.display());
+                            self.saved = self.st.case.clone();
+                        }
                         Err(e) => self.st.error = Some(format!("{}: cannot write: {e}", path.display())),
                     }
                 }
                 Action::Load(path) => match Case::load(&path, &[]) {
                     Ok(case) => {
+                        self.saved = case.clone();
                         self.set_case(case);
                         self.st.status = format!("loaded {}", path.display());
                     }
@@ -202,6 +292,7 @@ impl eframe::App for App {
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let t0 = Instant::now();
+        self.on_close_request(&ui.ctx().clone());
         for e in self.worker.events() {
             let current = self.snap.as_ref().map(|s| s.generation);
             if self.st.on_event(e, current) == Reaction::RunDone {
@@ -251,6 +342,7 @@ impl eframe::App for App {
         });
         egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, shown));
         self.apply(actions);
+        self.ask_before_closing(&ui.ctx().clone());
         if self.export.is_some() {
             self.export_one();
             ui.ctx().request_repaint();
@@ -261,6 +353,13 @@ impl eframe::App for App {
         self.screenshot_tick(ui);
         self.measure_tick(ui.ctx(), t0.elapsed().as_secs_f64());
     }
+}
+
+/// The close prompt's answers.
+enum CloseChoice {
+    Save,
+    Discard,
+    Keep,
 }
 
 /// The controls' width in points.

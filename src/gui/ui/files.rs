@@ -14,7 +14,8 @@ pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         if ui.button("Save").on_hover_text("Ctrl+S").clicked() {
             out.push(Action::Save(PathBuf::from(&st.case_path)));
         }
-        if ui.button("Load").on_hover_text("Ctrl+O").clicked() {
+        let load = ui.add_enabled(!st.design_locked(), egui::Button::new("Load"));
+        if load.on_hover_text("Ctrl+O").on_disabled_hover_text(super::LOCKED).clicked() && !st.design_locked() {
             out.push(Action::Load(PathBuf::from(&st.case_path)));
         }
     });

@@ -128,6 +128,13 @@ impl UiState {
         }
     }
 
+    /// Whether the design is locked: an optimization runs, and its result becomes the
+    /// design when it ends, so an edit made meanwhile would be dropped from the panels
+    /// or run in place of the result. Its panels, Load and "Run it" wait for the end.
+    pub fn design_locked(&self) -> bool {
+        self.optimizing.is_some()
+    }
+
     /// Validate the edited design and, if it resolves, the action that runs it. A
     /// design whose run is estimated to take longer than [`LONG_RUN_S`] waits in the
     /// status bar for "Run it" instead (the estimate is the command line's).
@@ -235,3 +242,25 @@ pub const DEFAULT_KNOTS: usize = 7;
 pub(super) fn ended(r: &egui::Response) -> bool {
     r.drag_stopped() || r.lost_focus() || (r.changed() && !r.dragged() && !r.has_focus())
 }
+
+/// A panel that edits the design, drawn by `draw`: while the design is locked
+/// ([`UiState::design_locked`]) under a line saying why, disabled, and whatever it
+/// changed in the state undone and unsent (an accessibility action reaches a
+/// disabled widget too).
+fn unless_locked(
+    ui: &mut egui::Ui,
+    st: &mut UiState,
+    draw: impl FnOnce(&mut egui::Ui, &mut UiState) -> Vec<Action>,
+) -> Vec<Action> {
+    if !st.design_locked() {
+        return draw(ui, st);
+    }
+    ui.label(LOCKED);
+    let before = st.clone();
+    ui.add_enabled_ui(false, |ui| draw(ui, st));
+    *st = before;
+    Vec::new()
+}
+
+/// Why the design's panels are disabled while an optimization runs.
+pub const LOCKED: &str = "Locked while the optimization runs (Stop ends it): its result becomes the design.";

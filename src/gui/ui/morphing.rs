@@ -1,7 +1,8 @@
 //! The morphing panel: per mode its schedule kind, a sinusoid's amplitude and phase,
 //! or a spline editor whose knots are dragged.
 
-use super::{Action, DEFAULT_KNOTS, UiState, ended};
+use super::parameters::Field;
+use super::{Action, DEFAULT_KNOTS, UiState};
 use crate::case::edit::{mode_bound, schedule_fields};
 use crate::core::params::Mode;
 use crate::core::schedule::periodic_spline_weights;
@@ -18,6 +19,10 @@ enum Kind {
 
 /// Per mode: the schedule kind, a sinusoid's amplitude and phase, or a spline editor.
 pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
+    super::unless_locked(ui, st, draw)
+}
+
+fn draw(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     let grad = st.gradient.as_ref().map(|(_, g)| g.clone());
     // One bar scale per unit (the twists' dη/deg, the bends' dη/chord), so bars of
@@ -71,30 +76,14 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         }
         match chosen {
             Kind::None => {}
+            // The Case fields' rule: a value outside the range (the amplitude's Table 1
+            // bound, a phase past ±360°) or text that is not a number is refused with
+            // its reason, never clamped or dropped in silence.
             Kind::Sinusoid => {
-                ui.horizontal(|ui| {
-                    if let Some(a) = amp.as_mut() {
-                        let l = ui.label(format!("{name} amplitude"));
-                        let r = ui.add(
-                            egui::DragValue::new(a)
-                                .range(-bound..=*bound)
-                                .speed(bound / 200.0)
-                                .suffix(if unit == "deg" { "°".to_string() } else { format!(" {unit}") })
-                                .clamp_existing_to_range(false),
-                        );
-                        commit |= ended(&r.labelled_by(l.id));
-                    }
-                    if let Some(p) = phase.as_mut() {
-                        let l = ui.label("phase");
-                        commit |= ended(
-                            &ui.add(
-                                egui::DragValue::new(p)
-                                    .range(-360.0..=360.0)
-                                    .suffix("°")
-                                    .clamp_existing_to_range(false),
-                            )
-                            .labelled_by(l.id),
-                        );
+                let fields = sinusoid_fields(m, *bound);
+                egui::Grid::new(("sinusoid", m.index())).num_columns(2).show(ui, |ui| {
+                    for f in &fields {
+                        commit |= super::parameters::row(ui, st, f);
                     }
                 });
             }
@@ -108,6 +97,30 @@ pub fn morphing(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
         ui.separator();
     }
     if commit { st.commit().into_iter().collect() } else { Vec::new() }
+}
+
+/// A sinusoid's amplitude (within the mode's bound `bound`) and phase fields.
+fn sinusoid_fields(m: Mode, bound: f64) -> [Field<f64>; 2] {
+    let amplitude = |label, value, suffix| Field { label, value, range: (-bound, bound), speed: bound / 200.0, suffix };
+    let phase = |label, value| Field { label, value, range: (-360.0, 360.0), speed: 1.0, suffix: "°" };
+    match m {
+        Mode::Twist1 => [
+            amplitude("twist1 amplitude", |c| c.morphing.twist1.amplitude_deg.get_or_insert(0.0), "°"),
+            phase("twist1 phase", |c| c.morphing.twist1.phase_deg.get_or_insert(0.0)),
+        ],
+        Mode::Twist2 => [
+            amplitude("twist2 amplitude", |c| c.morphing.twist2.amplitude_deg.get_or_insert(0.0), "°"),
+            phase("twist2 phase", |c| c.morphing.twist2.phase_deg.get_or_insert(0.0)),
+        ],
+        Mode::Bend1 => [
+            amplitude("bend1 amplitude", |c| c.morphing.bend1.amplitude_chords.get_or_insert(0.0), " chords"),
+            phase("bend1 phase", |c| c.morphing.bend1.phase_deg.get_or_insert(0.0)),
+        ],
+        Mode::Bend2 => [
+            amplitude("bend2 amplitude", |c| c.morphing.bend2.amplitude_chords.get_or_insert(0.0), " chords"),
+            phase("bend2 phase", |c| c.morphing.bend2.phase_deg.get_or_insert(0.0)),
+        ],
+    }
 }
 
 /// Make a mode's schedule of kind `kind`: none, a sinusoid (a quarter of the bound at

@@ -13,16 +13,20 @@ use std::cell::RefCell;
 
 /// A number field: its label, where its value lives in a case, its range, drag speed
 /// and unit.
-struct Field<T> {
-    label: &'static str,
-    value: fn(&mut Case) -> &mut T,
-    range: (f64, f64),
-    speed: f64,
-    suffix: &'static str,
+pub(super) struct Field<T> {
+    pub(super) label: &'static str,
+    pub(super) value: fn(&mut Case) -> &mut T,
+    pub(super) range: (f64, f64),
+    pub(super) speed: f64,
+    pub(super) suffix: &'static str,
 }
 
 /// Case parameters: flight, kinematics, resolution, wake.
 pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
+    super::unless_locked(ui, st, draw)
+}
+
+fn draw(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut commit = false;
     egui::Grid::new("parameters").num_columns(2).show(ui, |ui| {
         let floats: [Field<f64>; 5] = [
@@ -112,9 +116,11 @@ pub fn parameters(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     if commit { st.commit().into_iter().collect() } else { Vec::new() }
 }
 
-/// One labelled number field; whether an accepted edit ended (the design is to be
-/// committed).
-fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T>) -> bool {
+/// One labelled number field, a row of a grid; whether an accepted edit ended (the
+/// design is to be committed). A typed value outside the range, or text that is not
+/// a number, is refused: the field goes back to the running design's value, is
+/// outlined in red, and the reason goes to the status bar.
+pub(super) fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T>) -> bool {
     let (lo, hi) = f.range;
     let l = ui.label(f.label);
     // What the user typed, as the field's parser saw it (egui clamps a typed value to
@@ -164,8 +170,9 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
     };
     match refused {
         Some(why) => {
-            // Back to the value of the design that runs.
-            let running = *(f.value)(&mut st.committed);
+            // Back to the value of the design that runs (read from a copy: a field of a
+            // schedule the running design lacks reads as a zero it must not gain).
+            let running = *(f.value)(&mut st.committed.clone());
             *(f.value)(&mut st.case) = running;
             // In the status bar, where every message is (nothing here moves).
             st.error = Some(format!("{}: {why}; not sent", f.label));
@@ -174,7 +181,7 @@ fn row<T: egui::emath::Numeric>(ui: &mut egui::Ui, st: &mut UiState, f: &Field<T
         }
         // An edit's end is reported again the next frame: nothing was typed or
         // dragged then, and the field's reason stays.
-        None if last_typed.is_none() && *(f.value)(&mut st.case) == *(f.value)(&mut st.committed) => false,
+        None if last_typed.is_none() && *(f.value)(&mut st.case) == *(f.value)(&mut st.committed.clone()) => false,
         None => {
             st.invalid.remove(f.label);
             true

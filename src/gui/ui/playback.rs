@@ -113,7 +113,11 @@ pub fn shortcuts(ctx: &egui::Context, st: &mut UiState, snap: Option<&Snapshot>,
             out.push(Action::Save(PathBuf::from(&st.case_path)));
         }
         if i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::O)) {
-            out.push(Action::Load(PathBuf::from(&st.case_path)));
+            if st.design_locked() {
+                st.error = Some(format!("Load: {LOCKED}", LOCKED = super::LOCKED));
+            } else {
+                out.push(Action::Load(PathBuf::from(&st.case_path)));
+            }
         }
         if i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::E)) {
             out.push(Action::Export(PathBuf::from(&st.export_dir)));

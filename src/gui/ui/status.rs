@@ -21,7 +21,8 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
             ui.colored_label(ERROR_RED, format!("Error: {e}")).on_hover_text(e);
         } else if let Some((_, summary)) = &st.large {
             let summary = summary.clone();
-            if ui.button("Run it").clicked() {
+            let run = ui.add_enabled(!st.design_locked(), egui::Button::new("Run it"));
+            if run.on_disabled_hover_text(super::LOCKED).clicked() {
                 out.extend(st.run_large());
             }
             if ui.button("Keep the last design").clicked() {

@@ -369,8 +369,11 @@ fn one_step_asks_for_one_accepted_iteration() {
     h.run();
     h.get_by_label("one step: evaluation 2 of at most 20, efficiency 0.3100");
     h.get_by_label("best feasible efficiency so far 0.3000");
-    assert_eq!(h.get_all_by_label("active").count(), 1, "lift, on its bound");
-    assert_eq!(h.get_all_by_label("violated").count(), 1, "KS");
+    assert_eq!(h.get_all_by_label("+0.00e0 active").count(), 1, "lift, on its bound");
+    let violated = h.get_by_label("-2.00e-1 violated").rect();
+    // Within the window's side panel (360 points, its margins inside): a user saw
+    // "violated" cut at the panel's edge when it had a column of its own.
+    assert!(violated.right() < 340.0, "{violated:?}");
 }
 
 #[test]

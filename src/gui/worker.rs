@@ -114,6 +114,9 @@ pub enum Event {
         means: Means<f64>,
         /// Seconds it took.
         seconds: f64,
+        /// What is physically impossible about the means, with the likely cause
+        /// ([`crate::core::sanity::judge`], as the command line warns).
+        warnings: Vec<String>,
     },
     /// The design could not be run, or a step failed.
     Failed {
@@ -594,10 +597,13 @@ impl Solver {
                 self.record(&sim);
                 let done = sim.is_done();
                 let means = sim.means();
+                let warnings =
+                    if done { crate::core::sanity::judge(&means, sim.params()).warnings } else { Vec::new() };
                 self.sim = Some(sim);
                 if done {
                     let seconds = self.started.elapsed().as_secs_f64();
-                    let _ = self.events.send(Event::Finished { generation: self.generation, means, seconds });
+                    let finished = Event::Finished { generation: self.generation, means, seconds, warnings };
+                    let _ = self.events.send(finished);
                 }
             }
             Ok(Err(e)) => self.fail(WorkerError::Simulation(e)),

@@ -18,7 +18,7 @@ impl UiState {
     /// gradient of a design replaced meanwhile is not drawn on the new one).
     pub fn on_event(&mut self, e: Event, shown: Option<u64>) -> Reaction {
         match e {
-            Event::Finished { means, seconds, .. } => {
+            Event::Finished { means, seconds, warnings, .. } => {
                 self.status = format!(
                     "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {}",
                     means.cl,
@@ -26,6 +26,10 @@ impl UiState {
                     means.cp,
                     super::efficiency_text(means.ct, means.cp, means.efficiency)
                 );
+                // Impossible means are said, as the command line says them.
+                if !warnings.is_empty() {
+                    self.error = Some(format!("warning: {}", warnings.join("; ")));
+                }
                 return Reaction::RunDone;
             }
             Event::Failed { error, .. } => self.error = Some(error.to_string()),
@@ -91,5 +95,21 @@ mod tests {
         assert_eq!(st.on_event(Event::JobEnded { job: Job::Gradient, error }, Some(1)), Reaction::None);
         assert!(!st.gradient_pending && st.optimizing.is_none());
         assert!(st.error.as_deref().is_some_and(|e| e.starts_with("gradient: no morphing mode")), "{:?}", st.error);
+    }
+
+    /// A run whose means are physically impossible says so in the status bar, with
+    /// the likely cause, as the command line does (a user loaded a case with
+    /// k = 1e9 and saw C_L 4.7e17 without a word).
+    #[test]
+    fn a_finished_run_with_impossible_means_warns() {
+        use crate::core::loads::Means;
+        let mut st = state();
+        let means = Means { cl: 1.2, ct: 0.3, cp: 1.1, cp_force: 1.1, cp_pressure: 1.2, efficiency: 0.27 };
+        let done = |warnings: Vec<String>| Event::Finished { generation: 1, means, seconds: 1.0, warnings };
+        assert_eq!(st.on_event(done(Vec::new()), Some(1)), Reaction::RunDone);
+        assert!(st.error.is_none() && st.status.starts_with("run done"), "{:?} {}", st.error, st.status);
+        let why = "mean lift coefficient C_L 4.7e17 is beyond a lifting surface's 2 pi: likely cause: …".to_string();
+        st.on_event(done(vec![why.clone()]), Some(1));
+        assert_eq!(st.error.as_deref(), Some(format!("warning: {why}").as_str()));
     }
 }

@@ -93,16 +93,20 @@ fn progress(ui: &mut egui::Ui, p: &Progress) {
         Some(b) => format!("best feasible efficiency so far {b:.4}"),
         None => "no feasible point yet".to_string(),
     });
-    egui::Grid::new("constraints").num_columns(3).show(ui, |ui| {
+    // Two columns, the margin and its mark in one, so the widest row ("deflection
+    // KS", a violated margin) fits the side panel.
+    egui::Grid::new("constraints").num_columns(2).show(ui, |ui| {
+        ui.weak("constraint");
+        ui.weak("margin");
+        ui.end_row();
         for (name, margin) in &p.constraints {
             ui.label(name);
-            let text = format!("margin {margin:+.2e}");
             if *margin < -crate::core::optimize::CONSTRAINT_TOLERANCE {
-                ui.colored_label(ERROR_RED, text);
-                ui.colored_label(ERROR_RED, "violated");
+                ui.colored_label(ERROR_RED, format!("{margin:+.2e} violated"));
+            } else if *margin < ACTIVE_MARGIN {
+                ui.label(format!("{margin:+.2e} active"));
             } else {
-                ui.label(text);
-                ui.label(if *margin < ACTIVE_MARGIN { "active" } else { "" });
+                ui.label(format!("{margin:+.2e}"));
             }
             ui.end_row();
         }

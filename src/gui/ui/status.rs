@@ -8,7 +8,7 @@ use eframe::egui;
 /// Red, for errors and invalid input.
 pub const ERROR_RED: egui::Color32 = egui::Color32::from_rgb(215, 45, 45);
 
-/// The status bar's line: the error (red, with "dismiss") if there is one, else the
+/// The status bar's line: the error or warning (red, with "dismiss") if there is one, else the
 /// design waiting for a confirmation, else a running optimization's progress, else
 /// the run's progress while it computes, else the last message.
 pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) -> Vec<Action> {
@@ -18,7 +18,9 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
             if ui.small_button("dismiss").clicked() {
                 st.error = None;
             }
-            ui.colored_label(ERROR_RED, format!("Error: {e}")).on_hover_text(e);
+            // A warning about a run's means is not an error of the window's.
+            let said = e.strip_prefix("warning: ").map_or_else(|| format!("Error: {e}"), |w| format!("Warning: {w}"));
+            ui.colored_label(ERROR_RED, said).on_hover_text(e);
         } else if let Some((_, summary)) = &st.large {
             let summary = summary.clone();
             let run = ui.add_enabled(!st.design_locked(), egui::Button::new("Run it"));

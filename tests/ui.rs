@@ -334,6 +334,10 @@ fn the_status_bar_shows_the_message_the_error_and_a_large_design_to_confirm() {
     assert_eq!(set_cases(&h.state().actions), [&big]);
     assert_eq!(h.state().ui.committed, big);
     assert!(h.state().ui.large.is_none());
+    // A running optimization: its progress, and why the design's panels are locked.
+    h.state_mut().ui.optimizing = Some(ui::Progress::starting(20, false));
+    h.run();
+    h.get_by_label(&format!("optimizing: evaluating the start...; {}", ui::LOCKED));
 }
 
 #[test]
@@ -426,8 +430,8 @@ fn the_design_is_locked_while_an_optimization_runs() {
         state,
     );
     h.run();
-    assert_eq!(h.query_all_by_label(ui::LOCKED).count(), 2, "the Case and Morphing panels say why");
     let before = h.state().ui.case.clone();
+    let load_at = h.get_by_label("Load").rect();
     let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("a number field");
     field.set_value_accesskit(0.5);
     h.run();
@@ -445,10 +449,11 @@ fn the_design_is_locked_while_an_optimization_runs() {
     assert!(h.state().actions.is_empty(), "sent while locked: {:?}", h.state().actions);
     assert_eq!(h.state().ui.case, before, "the design did not change");
     assert_eq!(h.state().ui.committed, before, "nor the design last sent");
-    // The optimization ended: the panels take the edit again.
+    // The optimization ended: the panels take the edit again, and nothing moved as
+    // the lock went (a user's click landed on a line the lock had added).
     h.state_mut().ui.optimizing = None;
     h.run();
-    assert_eq!(h.query_all_by_label(ui::LOCKED).count(), 0);
+    assert_eq!(h.get_by_label("Load").rect(), load_at, "the panels keep their layout");
     let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("a number field");
     field.set_value_accesskit(0.5);
     h.run();

@@ -323,10 +323,14 @@ impl eframe::App for App {
                 ui.heading("flapwing");
                 ui.separator();
                 actions.extend(ui::playback(ui, &mut self.st, snap.as_deref(), shown));
-                egui::CollapsingHeader::new("Case").default_open(true).show(ui, |ui| {
+                // The headers say when the design is locked; a fixed id keeps each
+                // open or closed as its title changes.
+                let case = ui::design_header("Case", &self.st);
+                egui::CollapsingHeader::new(case).id_salt("case").default_open(true).show(ui, |ui| {
                     actions.extend(ui::parameters(ui, &mut self.st));
                 });
-                egui::CollapsingHeader::new("Morphing (bounds in red)").default_open(true).show(ui, |ui| {
+                let morphing = ui::design_header("Morphing (bounds in red)", &self.st);
+                egui::CollapsingHeader::new(morphing).id_salt("morphing").default_open(true).show(ui, |ui| {
                     actions.extend(ui::morphing(ui, &mut self.st));
                 });
                 egui::CollapsingHeader::new("Gradient and optimization").default_open(true).show(ui, |ui| {

@@ -40,7 +40,8 @@ impl UiState {
                 self.optimizing = None;
             }
             // The job goes on, or has its result: the window stays as it is.
-            Event::Notice(message) => self.error = Some(message),
+            // A warning, not an error of the window's.
+            Event::Notice(message) => self.error = Some(format!("warning: {message}")),
             Event::Gradient { generation, gradients, seconds } => {
                 self.gradient_pending = false;
                 self.status = format!("gradient of {} variables in {seconds:.2} s", gradients.variables.len());

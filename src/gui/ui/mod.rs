@@ -244,9 +244,10 @@ pub(super) fn ended(r: &egui::Response) -> bool {
 }
 
 /// A panel that edits the design, drawn by `draw`: while the design is locked
-/// ([`UiState::design_locked`]) under a line saying why, disabled, and whatever it
+/// ([`UiState::design_locked`]) disabled, with [`LOCKED`] on hover, and whatever it
 /// changed in the state undone and unsent (an accessibility action reaches a
-/// disabled widget too).
+/// disabled widget too). It adds no line, so nothing below it moves when the lock
+/// comes and goes; the status bar and the panels' headers say why.
 fn unless_locked(
     ui: &mut egui::Ui,
     st: &mut UiState,
@@ -255,12 +256,17 @@ fn unless_locked(
     if !st.design_locked() {
         return draw(ui, st);
     }
-    ui.label(LOCKED);
     let before = st.clone();
-    ui.add_enabled_ui(false, |ui| draw(ui, st));
+    ui.add_enabled_ui(false, |ui| draw(ui, st)).response.on_disabled_hover_text(LOCKED);
     *st = before;
     Vec::new()
 }
 
 /// Why the design's panels are disabled while an optimization runs.
-pub const LOCKED: &str = "Locked while the optimization runs (Stop ends it): its result becomes the design.";
+pub const LOCKED: &str =
+    "the design is locked while the optimization runs (Stop ends it): its result becomes the design";
+
+/// A header of a panel that edits the design, marked while the design is locked.
+pub fn design_header(title: &str, st: &UiState) -> String {
+    if st.design_locked() { format!("{title} (locked while optimizing)") } else { title.to_string() }
+}

@@ -114,7 +114,7 @@ pub fn shortcuts(ctx: &egui::Context, st: &mut UiState, snap: Option<&Snapshot>,
         }
         if i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::O)) {
             if st.design_locked() {
-                st.error = Some(format!("Load: {LOCKED}", LOCKED = super::LOCKED));
+                st.error = Some(format!("Load: {}", super::LOCKED));
             } else {
                 out.push(Action::Load(PathBuf::from(&st.case_path)));
             }

@@ -32,7 +32,7 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
             }
             ui.label(format!("This design is large: {summary}."));
         } else if let Some(p) = &st.optimizing {
-            ui.label(p.line());
+            ui.label(format!("{}; {}", p.line(), super::LOCKED));
         } else if let Some(s) = snap.filter(|s| s.state == RunState::Running) {
             ui.label(format!("computing: step {} of {}", s.step(), s.total_steps));
         } else if st.status.is_empty() {

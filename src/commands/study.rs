@@ -49,12 +49,10 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
         "table3" => 3,
         _ => bail!("study {}: expected table2 or table3", flapwing::case::cut(&format!("{table:?}"), 40)),
     };
+    let said = flapwing::case::cut(&format!("{rows:?}"), 40);
     let rows: Vec<usize> = rows
         .split(',')
-        .map(|r| {
-            let said = flapwing::case::cut(&format!("{rows:?}"), 40);
-            r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {said}: expected row numbers like 1,2,3"))
-        })
+        .map(|r| r.trim().parse().map_err(|_| anyhow::anyhow!("--rows {said}: expected row numbers like 1,2,3")))
         .collect::<Result<_>>()?;
     if let Some(bad) = rows.iter().find(|r| !(1..=6).contains(*r)) {
         bail!("--rows: row {bad} does not exist (1..=6)");

@@ -59,7 +59,7 @@ fn draw_wake(frame: &Frame, size: (u32, u32), wake: WakeDisplay) -> image::RgbaI
     let (device, queue, _) = headless_device().expect("an adapter (install mesa-vulkan-drivers)");
     let mut r = Renderer::new(&device);
     let target = Target::new(&device, size);
-    let camera = Camera::fit(frame, 0.0, size.0 as f32 / size.1 as f32);
+    let camera = Camera::fit(frame, &[], 0.0, size.0 as f32 / size.1 as f32);
     r.upload(&device, &queue, &Mesh::build(frame, Scales::of([frame]), wake, camera.eye().into()));
     let mut enc = device.create_command_encoder(&Default::default());
     r.render(&queue, &mut enc, &target, &camera);
@@ -398,4 +398,43 @@ fn render_inset_draws_the_loads_card_and_leaves_the_rest() {
             .count();
         assert!(n > 20, "colour {c:?}: {n} pixels");
     }
+}
+
+/// Whether every wing node of `frame` projects inside the picture of `camera`.
+fn wing_inside(camera: &Camera, frame: &Frame, aspect: f32) -> bool {
+    let m = camera.view_proj(aspect);
+    frame.wing_nodes.iter().all(|v| {
+        let c = m * glam::Vec4::new(v[0], v[1], v[2], 1.0);
+        c.w > 0.0 && c.x.abs() <= c.w && c.y.abs() <= c.w
+    })
+}
+
+/// A view is fitted once: on the last frame for the exported frames, on the first one
+/// the worker publishes in the window. Either way it must hold the wing in every frame,
+/// so the fit takes the space the wing sweeps over a period, not the frame at hand.
+#[test]
+fn a_view_fitted_on_one_frame_holds_the_wing_in_every_frame() {
+    // 45° flapping (the paper's amplitude) with a twist, on a wide picture.
+    let text = "[wing]\naspect_ratio = 6.0\n[mesh]\nchordwise = 3\nspanwise = 6\n[flight]\nreduced_frequency = 0.75\n\
+                root_pitch_deg = 5.0\n[flapping]\namplitude_deg = 45.0\n[morphing.twist1]\namplitude_deg = 20.0\n\
+                [time]\nsteps_per_period = 16\nperiods = 1.25\n";
+    let case = Case::from_toml_str(text, "wide flap", &[]).expect("case");
+    let mut sim = Simulation::new(case.resolve().expect("resolve"));
+    let mut frames = vec![Frame::capture(&sim)];
+    while !sim.is_done() {
+        sim.advance().expect("step");
+        frames.push(Frame::capture(&sim));
+    }
+    let sweep = Frame::swept_wing(&sim);
+    let aspect = 2.0;
+    for (which, fitted) in [("first", &frames[0]), ("last", &frames[frames.len() - 1])] {
+        let camera = Camera::fit(fitted, &sweep, 0.0, aspect);
+        let clipped: Vec<usize> = frames.iter().filter(|f| !wing_inside(&camera, f, aspect)).map(|f| f.step).collect();
+        assert!(clipped.is_empty(), "fitted on the {which} frame, the wing leaves the picture at steps {clipped:?}");
+    }
+    // Without the sweep the first frame's fit (the wing level, no wake yet) clips the
+    // flapping wing: the case tests the sweep. (The last frame's wake, shed at every
+    // phase, covers most of the sweep on its own in this case.)
+    let bare = Camera::fit(&frames[0], &[], 0.0, aspect);
+    assert!(frames.iter().any(|f| !wing_inside(&bare, f, aspect)), "the first frame's own fit holds every frame");
 }

@@ -246,6 +246,13 @@ impl<T: Scalar> Simulation<T> {
     pub fn surface_nodes(&self) -> &[Vec3<T>] {
         &self.cur.world
     }
+    /// World-frame surface nodes of the modelled wing at step `i`, morphed and moved
+    /// as the march builds them at `t = i Δt`, whether or not the run has reached it.
+    pub fn surface_nodes_at(&self, i: usize) -> Vec<Vec3<T>> {
+        let mut f = Frame::default();
+        self.build_frame(i, &mut f);
+        f.world
+    }
     /// Ring circulations at the last step (m²/s).
     pub fn gamma(&self) -> &[T] {
         &self.cur.gamma

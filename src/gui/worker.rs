@@ -234,6 +234,9 @@ pub struct Snapshot {
     pub last_step_seconds: f64,
     /// Length of the wake at the end of the run (m): U times the run's duration.
     pub wake_length_m: f64,
+    /// The wing's nodes over one period of its motion ([`Frame::swept_wing`]): the
+    /// space the view is fitted to.
+    pub sweep: Arc<Vec<[f32; 3]>>,
 }
 
 impl Snapshot {
@@ -353,6 +356,7 @@ struct Solver {
     failed: Option<WorkerError>,
     started: Instant,
     last_step_seconds: f64,
+    sweep: Arc<Vec<[f32; 3]>>,
 }
 
 impl Solver {
@@ -377,6 +381,7 @@ impl Solver {
             failed: None,
             started: Instant::now(),
             last_step_seconds: 0.0,
+            sweep: Arc::default(),
         }
     }
 
@@ -467,6 +472,7 @@ impl Solver {
             Ok(params) => {
                 let sim = Simulation::new(params);
                 self.record(&sim);
+                self.sweep = Arc::new(Frame::swept_wing(&sim));
                 self.sim = Some(sim);
             }
             Err(e) => self.fail(e),
@@ -665,6 +671,7 @@ impl Solver {
             error: self.failed.clone(),
             last_step_seconds: self.last_step_seconds,
             wake_length_m,
+            sweep: Arc::clone(&self.sweep),
         };
         match self.slot.lock() {
             Ok(mut s) => *s = Some(Arc::new(snap)),

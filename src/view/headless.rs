@@ -160,7 +160,7 @@ pub fn render(case_file: &Path, case: &Case, out: &Path, opts: &RenderOptions) -
     let simulate_seconds = started.elapsed().as_secs_f64();
 
     let last = frames.last().context("no frames")?;
-    let mut camera = Camera::fit(last, 0.0, opts.size.0 as f32 / opts.size.1.max(1) as f32);
+    let mut camera = Camera::fit(last, &Frame::swept_wing(&sim), 0.0, opts.size.0 as f32 / opts.size.1.max(1) as f32);
     let wake = opts.wake.unwrap_or(case.view.wake);
     if let Some((az, el, d)) = opts.camera {
         camera.azimuth_deg = az;

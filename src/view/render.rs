@@ -37,13 +37,15 @@ pub struct Camera {
 impl Camera {
     /// The default view (from ahead, left and above) fitted to `frame` in a picture
     /// of `aspect` (width / height): wing and wake fill it, centred, with room for the
-    /// wake to reach `wake_length_m` behind the root leading edge (the length it will
-    /// have at the end of the run).
-    pub fn fit(frame: &Frame, wake_length_m: f32, aspect: f32) -> Self {
+    /// wing at every point of `sweep` (the space it sweeps over the run:
+    /// [`Frame::swept_wing`]) and for the wake to reach `wake_length_m` behind the root
+    /// leading edge (the length it will have at the end of the run).
+    pub fn fit(frame: &Frame, sweep: &[[f32; 3]], wake_length_m: f32, aspect: f32) -> Self {
         let mut points: Vec<Vec3> = frame
             .wing_nodes
             .iter()
             .chain(&frame.wake_nodes)
+            .chain(sweep)
             .filter(|v| v.iter().all(|x| x.is_finite()))
             .map(|v| Vec3::from(*v))
             .collect();

@@ -85,6 +85,27 @@ impl Frame {
         }
     }
 
+    /// The wing's nodes (full span, the frames' scene frame) at every step of one
+    /// period: the space its flapping and morphing sweep over the run, so that a view
+    /// fitted to them holds the wing in every frame.
+    pub fn swept_wing<T: Scalar>(sim: &Simulation<T>) -> Vec<[f32; 3]> {
+        let p = sim.params();
+        let cols = sim.lattice().cols;
+        let mirror = p.wake.symmetry;
+        let steps = p.time.steps_per_period.clamp(1, p.time.steps.max(1));
+        let mut out = Vec::new();
+        for i in 0..=steps {
+            let shift = (p.motion.speed_m_s * i as f64 * p.dt_s()) as f32;
+            let nodes: Vec<[f32; 3]> = sim
+                .surface_nodes_at(i)
+                .iter()
+                .map(|v| [(v.x.value() as f32) + shift, v.y.value() as f32, v.z.value() as f32])
+                .collect();
+            out.extend(full_span_nodes(&nodes, cols, mirror).0);
+        }
+        out
+    }
+
     /// Wake panels drawn (full span).
     pub fn wake_panels(&self) -> usize {
         self.wake_gamma.len()

@@ -41,7 +41,8 @@ impl App {
         let Some(frame) = shown.and_then(|k| s.frames.get(k)) else { return };
         // Fit once per design (room for the whole run's wake), unless the user moved the view.
         if self.camera.is_none() || (self.fitted != s.generation && !self.user_moved) {
-            self.camera = Some(Camera::fit(frame, s.wake_length_m as f32, rect.width() / rect.height().max(1.0)));
+            self.camera =
+                Some(Camera::fit(frame, &s.sweep, s.wake_length_m as f32, rect.width() / rect.height().max(1.0)));
             self.fitted = s.generation;
         }
         self.camera_input(ui, &response, rect);

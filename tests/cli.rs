@@ -737,6 +737,21 @@ fn an_impossible_result_names_an_absurd_taper_ratio() {
     assert!(named, "{warnings:?}");
 }
 
+/// A diverged run's means (k = 1e9: a time step of 5e-10 panel lengths) are written
+/// with an exponent, not in 28 digits: the result line and its warning stay readable.
+#[test]
+fn huge_means_are_written_with_an_exponent() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = flapwing(&["simulate", "paper-k0.75", "--set", "flight.reduced_frequency=1e9", "--out", "k"], dir.path());
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{err}");
+    let cp = json_at(&dir.path().join("k/summary.json"))["CP"].as_f64().expect("CP");
+    assert!(cp.abs() > 1e20, "the case no longer diverges (C_P {cp}): pick another");
+    assert!(out.contains(&format!("CP {}", flapwing::core::sanity::Shown(cp))), "{out}");
+    assert!(out.contains(&format!("CP {cp:.3e}")), "{out}");
+    assert!(err.contains("warning:") && err.contains("e1") && !err.contains("00000000"), "{err}");
+}
+
 /// A value thousands of characters long is cut in the error that names it (as the
 /// case keys and `--set` values are): one line, the value's start and its length.
 #[test]

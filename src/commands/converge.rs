@@ -5,7 +5,7 @@
 use super::{Budget, within_budget};
 use anyhow::{Context, Result, bail};
 use flapwing::core::richardson::{Extrapolation, extrapolate};
-use flapwing::core::sanity;
+use flapwing::core::sanity::{self, Shown};
 use flapwing::core::solver::Simulation;
 use flapwing::output::run_dir::RunDir;
 use std::path::PathBuf;
@@ -116,10 +116,10 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
             seconds: started.elapsed().as_secs_f64(),
         };
         tell!(
-            "level {factor}: {chordwise} x {spanwise} panels, {steps_per_period} steps a period: CL {:.4}  CT {:.4}  CP {:.4}  ({:.2} s)",
-            m.cl,
-            m.ct,
-            m.cp,
+            "level {factor}: {chordwise} x {spanwise} panels, {steps_per_period} steps a period: CL {}  CT {}  CP {}  ({:.2} s)",
+            Shown(m.cl),
+            Shown(m.ct),
+            Shown(m.cp),
             level.seconds
         );
         done.push(level);

@@ -2,7 +2,7 @@
 
 use super::{Budget, open, within_budget};
 use anyhow::{Context, Result};
-use flapwing::core::sanity;
+use flapwing::core::sanity::{self, Shown};
 use flapwing::core::solver::Simulation;
 use flapwing::output;
 use flapwing::output::run_dir::RunDir;
@@ -84,13 +84,13 @@ pub fn run(Args { case, set, out, force, budget }: Args) -> Result<()> {
     for w in &verdict.warnings {
         tell!("warning: {}: {w}", path.display());
     }
-    let eta = verdict.efficiency.map_or_else(|| "n/a".into(), |e| format!("{e:.4}"));
+    let eta = verdict.efficiency.map_or_else(|| "n/a".into(), |e| Shown(e).to_string());
     say!(
-        "{}: CL {:.4}  CT {:.4}  CP {:.4}  eta {eta}  ({} steps, {} wake panels, {:.3} s) -> {}",
+        "{}: CL {}  CT {}  CP {}  eta {eta}  ({} steps, {} wake panels, {:.3} s) -> {}",
         path.display(),
-        means.cl,
-        means.ct,
-        means.cp,
+        Shown(means.cl),
+        Shown(means.ct),
+        Shown(means.cp),
         sim.step(),
         wake.panels() * halves,
         seconds,

@@ -11,6 +11,18 @@
 use super::loads::Means;
 use super::params::Params;
 
+/// A coefficient as the means are written: four decimals, or four significant digits
+/// with an exponent from 1e5 on (a diverged run's C_P of 6.9e27 in full digits runs
+/// past a terminal line and out of the window).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.0.is_finite() && self.0.abs() >= 1e5 { write!(f, "{:.3e}", self.0) } else { write!(f, "{:.4}", self.0) }
+    }
+}
+
 /// Mean lift beyond this is beyond a lifting surface in attached flow: thin-airfoil
 /// theory's 2π sin α is at most 2π, and a finite wing makes less.
 pub const LIFT_BOUND: f64 = 2.0 * std::f64::consts::PI;
@@ -68,20 +80,20 @@ pub fn judge(m: &Means<f64>, params: &Params<f64>) -> Verdict {
         }
     };
     if m.efficiency.is_finite() && m.efficiency > 1.0 && m.ct > 0.0 && m.cp > 0.0 {
-        impossible(format!("efficiency {:.4} is above 1", m.efficiency));
+        impossible(format!("efficiency {} is above 1", Shown(m.efficiency)));
     }
     if m.cp < -1e-9 {
-        impossible(format!("mean power coefficient C_P {:.4} is negative over the averaged periods", m.cp));
+        impossible(format!("mean power coefficient C_P {} is negative over the averaged periods", Shown(m.cp)));
     }
     if m.cl.abs() > LIFT_BOUND {
-        impossible(format!("mean lift coefficient C_L {:.4} is beyond a lifting surface's 2 pi", m.cl));
+        impossible(format!("mean lift coefficient C_L {} is beyond a lifting surface's 2 pi", Shown(m.cl)));
     }
     let no_efficiency = if m.cp.abs() <= 1e-12 {
         Some("no power is taken (C_P = 0: no flapping or morphing), so there is no efficiency".to_string())
     } else if m.cp < 0.0 {
-        Some(format!("C_P {:.4} is negative, so efficiency C_T / C_P is not defined", m.cp))
+        Some(format!("C_P {} is negative, so efficiency C_T / C_P is not defined", Shown(m.cp)))
     } else if m.ct <= 0.0 {
-        Some(format!("C_T {:.4} is not positive (the wing makes drag), so there is no propulsive efficiency", m.ct))
+        Some(format!("C_T {} is not positive (the wing makes drag), so there is no propulsive efficiency", Shown(m.ct)))
     } else if !m.efficiency.is_finite() {
         Some("efficiency is not a number".to_string())
     } else {
@@ -113,5 +125,22 @@ fn likely_cause(p: &Params<f64>) -> String {
         "every size is within the validated range; check the motion and morphing amplitudes".into()
     } else {
         format!("likely cause: {}", out.join("; "))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Shown;
+
+    /// Four decimals as before below 1e5; four significant digits above.
+    #[test]
+    fn shown_keeps_four_decimals_and_shortens_huge_values() {
+        assert_eq!(Shown(1.38544).to_string(), "1.3854");
+        assert_eq!(Shown(-0.00004).to_string(), "-0.0000");
+        assert_eq!(Shown(99_999.0).to_string(), "99999.0000");
+        assert_eq!(Shown(6.892_456e27).to_string(), "6.892e27");
+        assert_eq!(Shown(-1.876e17).to_string(), "-1.876e17");
+        assert_eq!(Shown(f64::NAN).to_string(), "NaN");
+        assert_eq!(Shown(f64::INFINITY).to_string(), "inf");
     }
 }

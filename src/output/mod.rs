@@ -113,6 +113,6 @@ pub fn efficiency_text(ct: f64, cp: f64, efficiency: f64) -> String {
     } else if cp.is_nan() || cp <= 0.0 {
         "— (no power in: CP ≤ 0)".into()
     } else {
-        format!("{efficiency:.4}")
+        crate::core::sanity::Shown(efficiency).to_string()
     }
 }

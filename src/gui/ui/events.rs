@@ -2,6 +2,7 @@
 //! event alone, so it is tested without a window.
 
 use super::{Progress, UiState};
+use crate::core::sanity::Shown;
 use crate::gui::worker::Event;
 
 /// What the window does beyond the state after an event.
@@ -20,10 +21,10 @@ impl UiState {
         match e {
             Event::Finished { means, seconds, warnings, .. } => {
                 self.status = format!(
-                    "run done in {seconds:.2} s: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {}",
-                    means.cl,
-                    means.ct,
-                    means.cp,
+                    "run done in {seconds:.2} s: CL {}  CT {}  CP {}  efficiency {}",
+                    Shown(means.cl),
+                    Shown(means.ct),
+                    Shown(means.cp),
                     super::efficiency_text(means.ct, means.cp, means.efficiency)
                 );
                 // Impossible means are said, as the command line says them.

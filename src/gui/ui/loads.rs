@@ -5,6 +5,7 @@
 //! start-up is drawn but clipped, and a toggle takes it in.
 
 use super::{UiState, XAxis, efficiency_text};
+use crate::core::sanity::Shown;
 use crate::gui::worker::{LoadRow, Snapshot};
 use eframe::egui;
 
@@ -22,6 +23,16 @@ pub fn y_range(rows: &[LoadRow]) -> Option<(f64, f64)> {
     Some((lo - pad, hi + pad))
 }
 
+/// A y tick's label: as many decimals as the ticks' spacing needs (egui_plot's own
+/// rule), with an exponent from 1e5 on, so that a diverged run's ticks stay short.
+fn y_tick(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> String {
+    if mark.value.abs() >= 1e5 {
+        return format!("{:.1e}", mark.value);
+    }
+    let decimals = (-mark.step_size.log10().round()).clamp(0.0, 12.0) as usize;
+    egui::emath::format_with_decimals_in_range(mark.value, decimals..=decimals)
+}
+
 /// Lift, thrust and power of the computed steps, the shown step marked, the
 /// averaging window shaded; the means.
 pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown: Option<usize>) {
@@ -33,13 +44,15 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
             .on_hover_text("the y range takes in the impulsive start too (else: the averaging window's)");
         if let Some(m) = snap.and_then(|s| s.means) {
             ui.separator();
-            ui.strong(format!(
-                "cycle means: CL {:.4}  CT {:.4}  CP {:.4}  efficiency {}",
-                m.cl,
-                m.ct,
-                m.cp,
+            let means = format!(
+                "cycle means: CL {}  CT {}  CP {}  efficiency {}",
+                Shown(m.cl),
+                Shown(m.ct),
+                Shown(m.cp),
                 efficiency_text(m.ct, m.cp, m.efficiency)
-            ));
+            );
+            // Cut at the panel's edge, whole under the pointer.
+            ui.add(egui::Label::new(egui::RichText::new(&means).strong()).truncate()).on_hover_text(means);
         }
     });
     let x_axis = st.x_axis;
@@ -82,6 +95,7 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
         // No fill under the plot: the panel colour shows through (a software
         // rasterizer spends a tenth of a frame blending that rectangle).
         .show_background(false)
+        .y_axis_formatter(y_tick)
         .show(ui, |p| {
             let Some(s) = snap else { return };
             if let (Some((y0, y1)), Some((x0, x1))) = (range, x_range) {

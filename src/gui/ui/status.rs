@@ -20,7 +20,8 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
             }
             // A warning about a run's means is not an error of the window's.
             let said = e.strip_prefix("warning: ").map_or_else(|| format!("Error: {e}"), |w| format!("Warning: {w}"));
-            ui.colored_label(ERROR_RED, said).on_hover_text(e);
+            // Cut at the window's edge, whole under the pointer.
+            ui.add(egui::Label::new(egui::RichText::new(said).color(ERROR_RED)).truncate()).on_hover_text(e);
         } else if let Some((_, summary)) = &st.large {
             let summary = summary.clone();
             let run = ui.add_enabled(!st.design_locked(), egui::Button::new("Run it"));
@@ -42,7 +43,7 @@ pub fn status_bar(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>) 
                 _ => "ready",
             });
         } else {
-            ui.label(&st.status).on_hover_text(&st.status);
+            ui.add(egui::Label::new(&st.status).truncate()).on_hover_text(&st.status);
         }
     });
     out

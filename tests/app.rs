@@ -291,3 +291,51 @@ fn closing_with_unsaved_work_asks_first_and_can_save() {
     assert_eq!(saved.flight.root_pitch_deg, 8.0);
     assert!(h.state().unsaved().is_empty());
 }
+
+/// A window made very small squeezes the loads panel; grown again, the panel takes back
+/// its height (egui alone keeps the squeezed one, about 60 points).
+#[test]
+fn the_loads_panel_grows_back_after_the_window_shrank() {
+    if !common::has_adapter("the_loads_panel_grows_back_after_the_window_shrank") {
+        return;
+    }
+    let mut h = harness();
+    h.step();
+    h.step();
+    let full = h.state().plots_height();
+    assert!((full - 220.0).abs() < 1.0, "the default height: {full}");
+    h.set_size(egui::Vec2::new(640.0, 120.0));
+    h.step();
+    h.step();
+    let squeezed = h.state().plots_height();
+    assert!(squeezed < 100.0, "a 120-point window squeezes the panel: {squeezed}");
+    h.set_size(egui::Vec2::new(1280.0, 800.0));
+    h.step();
+    h.step();
+    let back = h.state().plots_height();
+    assert!((back - full).abs() < 1.0, "grown back to {back}, not {full}");
+    // The height the user drags the panel's edge to, smaller here, is the one given
+    // back. (The edge's grab area starts a point below it.)
+    let edge = 800.0 - 26.0 - full + 2.0;
+    h.hover_at(egui::pos2(800.0, edge));
+    h.step();
+    h.drag_at(egui::pos2(800.0, edge));
+    h.step();
+    for dy in [10.0, 40.0, 70.0, 100.0] {
+        h.hover_at(egui::pos2(800.0, edge + dy));
+        h.step();
+    }
+    h.drop_at(egui::pos2(800.0, edge + 100.0));
+    h.step();
+    let dragged = h.state().plots_height();
+    assert!((dragged - (full - 100.0)).abs() < 3.0, "dragged to {dragged}");
+    h.set_size(egui::Vec2::new(640.0, 120.0));
+    h.step();
+    h.step();
+    assert!(h.state().plots_height() < 100.0, "squeezed again");
+    h.set_size(egui::Vec2::new(1280.0, 800.0));
+    h.step();
+    h.step();
+    let back = h.state().plots_height();
+    assert!((back - dragged).abs() < 1.0, "grown back to {back}, not the dragged {dragged}");
+}

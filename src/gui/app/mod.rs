@@ -75,6 +75,11 @@ pub struct App {
     close_prompt: bool,
     /// The user chose to close: the next close request goes through.
     closing: bool,
+    /// The loads panel's height as the user last chose it (or its default): a window
+    /// made small squeezes the panel, and growing the window gives this back.
+    plots_wanted: f32,
+    /// The loads panel's height in the last frame.
+    plots_height: f32,
 }
 
 impl App {
@@ -131,6 +136,8 @@ impl App {
             screenshot_requested: false,
             screenshot: Arc::default(),
             close_prompt: false,
+            plots_wanted: PLOTS_HEIGHT,
+            plots_height: 0.0,
             closing: false,
         })
     }
@@ -215,6 +222,11 @@ impl App {
     /// The newest snapshot the window has read.
     pub fn snapshot(&self) -> Option<&Arc<Snapshot>> {
         self.snap.as_ref()
+    }
+
+    /// The loads panel's height in the last frame (points).
+    pub fn plots_height(&self) -> f32 {
+        self.plots_height
     }
 
     /// The panels' state (the design being edited, errors, playback).
@@ -341,9 +353,25 @@ impl eframe::App for App {
                 });
             });
         });
-        egui::Panel::bottom("plots").frame(frame).default_size(220.0).resizable(true).show(ui, |ui| {
-            ui::loads(ui, &mut self.st, snap.as_deref(), shown);
-        });
+        // egui keeps a panel's size as a small window squeezed it; unless a button is
+        // down (the user dragging its edge), the panel takes back the height the user
+        // chose as far as the window allows, the 3D view keeping PLOTS_ROOM.
+        let dragging = ui.input(|i| i.pointer.any_down());
+        let floor = if dragging { 0.0 } else { self.plots_wanted.min(ui.available_height() - PLOTS_ROOM) };
+        let plots = egui::Panel::bottom("plots")
+            .frame(frame)
+            .default_size(PLOTS_HEIGHT)
+            .min_size(floor.max(PLOTS_MIN))
+            .resizable(true)
+            .show(ui, |ui| {
+                ui::loads(ui, &mut self.st, snap.as_deref(), shown);
+            });
+        let height = plots.response.rect.height();
+        // A change while a button is down is the user's (a window's resize is not).
+        if dragging && (height - self.plots_height).abs() > 0.5 {
+            self.plots_wanted = height;
+        }
+        self.plots_height = height;
         egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, shown));
         self.apply(actions);
         self.ask_before_closing(&ui.ctx().clone());
@@ -368,6 +396,12 @@ enum CloseChoice {
 
 /// The controls' width in points.
 pub const SIDE_PANEL_WIDTH: f32 = 360.0;
+/// The loads panel's default height (points).
+const PLOTS_HEIGHT: f32 = 220.0;
+/// The least height the loads panel is given back after a squeeze (points).
+const PLOTS_MIN: f32 = 60.0;
+/// The height the 3D view keeps when the loads panel takes back its height (points).
+const PLOTS_ROOM: f32 = 160.0;
 
 /// A side or bottom panel's frame without its fill: the window is cleared to the
 /// panel colour instead ([`App::clear_color`]), so a software rasterizer does not

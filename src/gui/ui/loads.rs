@@ -33,6 +33,23 @@ fn y_tick(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> 
     egui::emath::format_with_decimals_in_range(mark.value, decimals..=decimals)
 }
 
+/// The y grid's three line spacings in steps of 1, 2 and 5 (egui_plot's default steps
+/// by 10, so a range of about 90, the impulsive start's, got one labelled line: 0).
+fn one_two_five(input: egui_plot::GridInput) -> [f64; 3] {
+    let a = nice_at_least(input.base_step_size);
+    let b = nice_at_least(2.01 * a);
+    [a, b, nice_at_least(2.01 * b)]
+}
+
+/// The least of 1, 2 and 5 times a power of ten that is at least `x` (> 0).
+fn nice_at_least(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return 1.0;
+    }
+    let p = 10f64.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].into_iter().map(|m| m * p).find(|&v| v >= x * (1.0 - 1e-12)).unwrap_or(10.0 * p)
+}
+
 /// Lift, thrust and power of the computed steps, the shown step marked, the
 /// averaging window shaded; the means.
 pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown: Option<usize>) {
@@ -96,6 +113,7 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
         // rasterizer spends a tenth of a frame blending that rectangle).
         .show_background(false)
         .y_axis_formatter(y_tick)
+        .y_grid_spacer(egui_plot::uniform_grid_spacer(one_two_five))
         .show(ui, |p| {
             let Some(s) = snap else { return };
             if let (Some((y0, y1)), Some((x0, x1))) = (range, x_range) {
@@ -118,4 +136,17 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
                 p.vline(egui_plot::VLine::new("shown step", xs(r)));
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nice_at_least;
+
+    #[test]
+    fn grid_steps_go_one_two_five() {
+        let steps: Vec<f64> = [0.7, 1.0, 1.2, 2.0, 3.0, 4.8, 7.0, 11.0, 0.013].into_iter().map(nice_at_least).collect();
+        assert_eq!(steps, [1.0, 1.0, 2.0, 2.0, 5.0, 5.0, 10.0, 20.0, 0.02]);
+        assert_eq!(nice_at_least(f64::NAN), 1.0);
+        assert_eq!(nice_at_least(0.0), 1.0);
+    }
 }

@@ -5,6 +5,9 @@ use super::{Progress, UiState};
 use crate::core::sanity::Shown;
 use crate::gui::worker::Event;
 
+/// The end of the optimizer's result line while the optimum runs.
+const RUNNING_IT: &str = "; now running it";
+
 /// What the window does beyond the state after an event.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reaction {
@@ -27,6 +30,13 @@ impl UiState {
                     Shown(means.cp),
                     super::efficiency_text(means.ct, means.cp, means.efficiency)
                 );
+                // The optimum's run (the result is cleared by any other design): the
+                // optimizer's line stays, its run done.
+                if let Some(line) = self.optimized.as_deref().and_then(|r| r.strip_suffix(RUNNING_IT)) {
+                    let line = line.to_string();
+                    self.status = format!("{line}; its {}", self.status);
+                    self.optimized = Some(line);
+                }
                 // Impossible means are said, as the command line says them.
                 if !warnings.is_empty() {
                     self.error = Some(format!("warning: {}", warnings.join("; ")));
@@ -62,7 +72,7 @@ impl UiState {
                 self.view = None;
                 self.gradient = None;
                 let result = format!(
-                    "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}); now running it",
+                    "optimized: efficiency {efficiency:.4} (baseline {baseline:.4}), {} ({status}){RUNNING_IT}",
                     if feasible { "feasible" } else { "INFEASIBLE: least-violating design" }
                 );
                 self.status = result.clone();
@@ -82,6 +92,33 @@ mod tests {
     fn state() -> UiState {
         let text = "[wing]\naspect_ratio = 6.0\n[flight]\nreduced_frequency = 0.75\n";
         UiState::new(Case::from_toml_str(text, "test", &[]).expect("case"), "test.toml")
+    }
+
+    /// The optimizer's result stays in the status bar when the optimum's run is done,
+    /// and no longer says it is running; a run of an edited design (whose sending
+    /// clears the result) reads as any run.
+    #[test]
+    fn the_optimizers_line_stays_when_its_optimum_has_run() {
+        use crate::core::loads::Means;
+        let mut st = state();
+        let optimized = Event::Optimized {
+            case: Box::new(st.case.clone()),
+            efficiency: 0.5,
+            baseline: 0.25,
+            feasible: true,
+            status: crate::core::optimize::Status::Converged("converged".into()),
+        };
+        st.on_event(optimized, Some(1));
+        assert!(st.status.ends_with("(converged); now running it"), "{}", st.status);
+        let means = Means { cl: 1.2, ct: 0.3, cp: 1.1, cp_force: 1.1, cp_pressure: 1.2, efficiency: 0.27 };
+        let done = || Event::Finished { generation: 2, means, seconds: 1.0, warnings: Vec::new() };
+        st.on_event(done(), Some(2));
+        let line = "optimized: efficiency 0.5000 (baseline 0.2500), feasible (converged)";
+        assert!(st.status.starts_with(&format!("{line}; its run done in 1.00 s: CL 1.2000")), "{}", st.status);
+        assert_eq!(st.optimized.as_deref(), Some(line));
+        st.optimized = None;
+        st.on_event(done(), Some(2));
+        assert!(st.status.starts_with("run done in 1.00 s"), "{}", st.status);
     }
 
     /// A job that ends without its result clears what made the window look busy; a

@@ -500,3 +500,46 @@ fn a_sinusoids_fields_refuse_what_is_out_of_range_or_not_a_number() {
     assert_eq!(sent.len(), 1, "{:?}", h.state().actions);
     assert_eq!(sent[0].morphing.twist2.amplitude_deg, Some(15.0));
 }
+
+/// The title is edited in the Files panel (a saved design kept its shipped case's
+/// "k = 0.75" title after k changed): it goes into the design, and so into the file
+/// Save writes, without running anything again; emptied, the design has none; while
+/// an optimization runs it is locked with the design.
+#[test]
+fn the_title_is_edited_without_running_anything() {
+    let state = State { ui: UiState::new(spline_case(), "case.toml"), actions: Vec::new() };
+    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
+        |ui, s: &mut State| {
+            let a = ui::files(ui, &mut s.ui);
+            s.actions.extend(a);
+        },
+        state,
+    );
+    h.run();
+    let shipped = h.state().ui.case.title.clone().expect("the shipped case's title");
+    assert!(shipped.contains("k = 0.75"), "{shipped}");
+    h.get_by_label("Title").focus();
+    h.run();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run();
+    h.get_by_label("Title").type_text("k = 0.5, twist spline");
+    h.run();
+    let st = &h.state().ui;
+    assert_eq!(st.case.title.as_deref(), Some("k = 0.5, twist spline"));
+    assert_eq!(st.committed, st.case, "the title needs no new run");
+    assert!(h.state().actions.is_empty(), "{:?}", h.state().actions);
+    let saved = Case::from_toml_str(&st.case.to_toml_string(), "saved", &[]).expect("saved text");
+    assert_eq!(saved.title.as_deref(), Some("k = 0.5, twist spline"));
+    // Emptied: no title.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run();
+    h.key_press(egui::Key::Backspace);
+    h.run();
+    assert_eq!(h.state().ui.case.title, None);
+    // Locked while an optimization runs.
+    h.state_mut().ui.optimizing = Some(ui::Progress::starting(20, false));
+    h.run();
+    h.get_by_label("Title").type_text("during");
+    h.run();
+    assert_eq!(h.state().ui.case.title, None, "typed into a locked title");
+}

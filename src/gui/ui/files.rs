@@ -7,6 +7,21 @@ use std::path::PathBuf;
 /// Save, load, export.
 pub fn files(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
     let mut out = Vec::new();
+    // The case's free-text title, saved with it: a shipped case's ("…, k = 0.75")
+    // would otherwise go on describing a design edited away from it. Not a design
+    // change: nothing runs again. Locked with the design (an optimum keeps the title
+    // its start had).
+    ui.horizontal(|ui| {
+        let l = ui.label("Title");
+        let mut title = st.case.title.clone().unwrap_or_default();
+        let edit =
+            egui::TextEdit::singleline(&mut title).desired_width(290.0).hint_text("free text, saved with the case");
+        let r = ui.add_enabled(!st.design_locked(), edit).labelled_by(l.id);
+        if r.changed() && !st.design_locked() {
+            st.case.title = (!title.trim().is_empty()).then_some(title);
+            st.committed.title.clone_from(&st.case.title);
+        }
+    });
     // Two rows, each a path and its buttons, so the panel fits a 800-pixel window.
     ui.horizontal(|ui| {
         let l = ui.label("Case file");

@@ -23,15 +23,24 @@ struct State {
     actions: Vec<Action>,
 }
 
-fn morphing_harness(case: Case) -> Harness<'static, State> {
-    let state = State { ui: UiState::new(case, "case.toml"), actions: Vec::new() };
-    Harness::builder().with_size(egui::Vec2::new(420.0, 900.0)).build_ui_state(
-        |ui, s: &mut State| {
-            let a = ui::morphing(ui, &mut s.ui);
+/// One panel of `case` in a `width` x `height` harness, its actions collected.
+fn panel_harness(
+    width: f32,
+    height: f32,
+    case: Case,
+    panel: fn(&mut egui::Ui, &mut UiState) -> Vec<Action>,
+) -> Harness<'static, State> {
+    Harness::builder().with_size(egui::Vec2::new(width, height)).build_ui_state(
+        move |ui, s: &mut State| {
+            let a = panel(ui, &mut s.ui);
             s.actions.extend(a);
         },
-        state,
+        State { ui: UiState::new(case, "case.toml"), actions: Vec::new() },
     )
+}
+
+fn morphing_harness(case: Case) -> Harness<'static, State> {
+    panel_harness(420.0, 900.0, case, ui::morphing)
 }
 
 fn set_cases(actions: &[Action]) -> Vec<&Case> {
@@ -104,15 +113,7 @@ fn switching_a_mode_to_a_spline_sends_one_design_with_seven_knots() {
 
 #[test]
 fn a_parameter_edit_sends_a_new_design_once() {
-    let case = spline_case();
-    let state = State { ui: UiState::new(case, "case.toml"), actions: Vec::new() };
-    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 500.0)).build_ui_state(
-        |ui, s: &mut State| {
-            let a = ui::parameters(ui, &mut s.ui);
-            s.actions.extend(a);
-        },
-        state,
-    );
+    let mut h = panel_harness(420.0, 500.0, spline_case(), ui::parameters);
     h.run();
     // The first number field is the reduced frequency.
     let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("a number field");
@@ -164,13 +165,7 @@ fn play_pause_and_step_buttons_send_their_commands() {
 }
 
 fn optimization_harness() -> Harness<'static, State> {
-    Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
-        |ui, s: &mut State| {
-            let a = ui::optimization(ui, &mut s.ui);
-            s.actions.extend(a);
-        },
-        State { ui: UiState::new(spline_case(), "c.toml"), actions: Vec::new() },
-    )
+    panel_harness(420.0, 300.0, spline_case(), ui::optimization)
 }
 
 #[test]
@@ -507,14 +502,7 @@ fn a_sinusoids_fields_refuse_what_is_out_of_range_or_not_a_number() {
 /// an optimization runs it is locked with the design.
 #[test]
 fn the_title_is_edited_without_running_anything() {
-    let state = State { ui: UiState::new(spline_case(), "case.toml"), actions: Vec::new() };
-    let mut h = Harness::builder().with_size(egui::Vec2::new(420.0, 300.0)).build_ui_state(
-        |ui, s: &mut State| {
-            let a = ui::files(ui, &mut s.ui);
-            s.actions.extend(a);
-        },
-        state,
-    );
+    let mut h = panel_harness(420.0, 300.0, spline_case(), ui::files);
     h.run();
     let shipped = h.state().ui.case.title.clone().expect("the shipped case's title");
     assert!(shipped.contains("k = 0.75"), "{shipped}");

@@ -403,6 +403,22 @@ fn gradient_bars_carry_their_scale_and_the_tooltip_its_slope() {
     h.run();
     let slope = format!("dη/d(knot) {:+.3e} per deg", g.efficiency.gradient[2]);
     assert!(h.query_by_label_contains(&slope).is_some(), "no tooltip with {slope}");
+    // The scale's label leaves a knot at its bound in the middle uncovered (a user
+    // found one under it): at the top, or at the bottom when a knot is at the top.
+    let bound = h.state().ui.case.optimize.twist1_bound_deg;
+    let label = format!("bars: dη per deg, full height {largest:.2e}");
+    for (value, at_top) in [(bound, false), (-bound, true)] {
+        for k in [3, 4] {
+            h.state_mut().ui.case.morphing.twist1.knots_deg.as_mut().expect("knots")[k] = value;
+        }
+        h.run();
+        let (text, spline) = (h.get_by_label(&label).rect(), h.get_by_label("twist1 knot 0").rect());
+        for k in [3, 4] {
+            let knot = h.get_by_label(&format!("twist1 knot {k}")).rect();
+            assert!(!text.intersects(knot), "knot {k} at {value} under the label: {knot:?} {text:?}");
+        }
+        assert_eq!(text.center().y < spline.center().y, at_top, "the label at the top: {at_top}; {text:?}");
+    }
 }
 
 /// While an optimization runs the design is locked: its result becomes the design

@@ -236,14 +236,17 @@ pub fn spline_editor(
                 .line_segment([Pos2::new(base.x + dx, base.y), tip], Stroke::new(4.0, Color32::from_rgb(240, 160, 40)));
         }
         let text = format!("bars: dη per {unit}, full height {gmax:.2e}");
-        // Top middle: the knots at either end would cover it.
-        let at = painter.text(
-            inner.center_top(),
-            egui::Align2::CENTER_TOP,
-            &text,
-            egui::FontId::proportional(12.0),
-            Color32::from_rgb(240, 160, 40),
-        );
+        // In the middle (the bounds' labels take the corners), at the top unless more
+        // knots sit there than at the bottom: a knot at its bound would cover it.
+        let colour = Color32::from_rgb(240, 160, 40);
+        let galley = painter.layout_no_wrap(text.clone(), egui::FontId::proportional(12.0), colour);
+        let covered = |r: Rect| {
+            (0..n).filter(|&k| r.expand(KNOT_RADIUS).contains(knot_position(inner, k, n, knots[k], bound))).count()
+        };
+        let top = egui::Align2::CENTER_TOP.anchor_size(inner.center_top(), galley.size());
+        let bottom = egui::Align2::CENTER_BOTTOM.anchor_size(inner.center_bottom(), galley.size());
+        let at = if covered(bottom) < covered(top) { bottom } else { top };
+        painter.galley(at.min, galley, colour);
         // Painted text has no accessibility node of its own: give it one.
         ui.interact(at, id.with("scale"), Sense::hover())
             .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Label, true, &text));

@@ -40,6 +40,11 @@ pub fn shipped(name: &str) -> Option<&'static str> {
 /// case in messages and output folders (`NAME.toml` for a shipped case, so that
 /// `runs/NAME-001` keeps the whole name).
 pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
+    open_in(arg, overrides).map_err(|e| e.blamed_on_overrides(overrides))
+}
+
+/// [`open`], its errors naming the file.
+fn open_in(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
     // A folder of that name (a run written with `--out NAME`) is not a case file.
     let name = arg.to_str().filter(|_| !arg.is_file() && arg.components().count() == 1);
     match name.and_then(|n| shipped(n).map(|text| (n, text))) {
@@ -61,6 +66,26 @@ pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseErr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An error in a value `--set` gave names `--set`, not the file, which may not
+    /// hold the key at all; one in the file's own value names the file.
+    #[test]
+    fn errors_in_set_values_name_the_set() {
+        let err = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            open(Path::new("paper-k0.75"), &sets).expect_err("refused").to_string()
+        };
+        assert_eq!(
+            err(&["flight.reduced_frequency=-1"]),
+            "--set: flight.reduced_frequency: must be positive, got -1.0"
+        );
+        assert!(err(&["mesh.chordwsie=4"]).starts_with("--set: mesh.chordwsie: unknown field"));
+        assert!(err(&["wing=[3]"]).starts_with("--set: wing: must be a table"));
+        assert!(err(&["morphing.twist1.knots_deg=[0, 100, 0]"]).starts_with("--set: morphing.twist1.knots_deg: "));
+        // The run's length is refused by the file's key, with both keys named.
+        let e = err(&["time.steps_per_period=1000000"]);
+        assert!(e.starts_with("paper-k0.75.toml (shipped): time.periods: 1250000 steps (time.periods x"), "{e}");
+    }
 
     /// Every file in `assets/cases` is shipped, and every shipped case is valid.
     #[test]

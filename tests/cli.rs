@@ -705,7 +705,7 @@ fn study_set_changes_every_row() {
     assert!(md.contains(&format!("| {eta:.4} |")), "row 1 is the case with the set: {eta:.4} in {md}");
     let o = flapwing(&["study", "table3", "--rows", "1,2", "--set", "mesh.chordwise=abc", "--out", "bad"], root);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("mesh.chordwise: invalid type"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--set: mesh.chordwise: must be a whole number"));
     assert!(!root.join("bad").exists(), "refused before any row");
     // A resolution beyond the resource budget is refused as `simulate` refuses it.
     let o = flapwing(&["study", "table3", "--rows", "1,2", "--set", "time.periods=500", "--out", "big"], root);

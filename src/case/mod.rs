@@ -70,6 +70,21 @@ impl CaseError {
     pub fn invalid(file: &str, key: &str, reason: &str) -> Self {
         Self::Invalid { file: shape::cut(file, 200), key: shape::cut(key, 80), reason: shape::cut(reason, 300) }
     }
+
+    /// This error with `--set` named as its source where its key, or a table above it,
+    /// is one that `overrides` (`key=value`, as given to [`Case::load`]) set: the
+    /// value came from the command line, not from the file.
+    pub fn blamed_on_overrides(self, overrides: &[String]) -> Self {
+        match self {
+            Self::Invalid { file, key, reason } => {
+                let set = overrides.iter().filter_map(|o| o.split_once('=')).map(|(k, _)| k.trim()).any(|k| {
+                    key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+                });
+                Self::Invalid { file: if set { "--set".into() } else { file }, key, reason }
+            }
+            other => other,
+        }
+    }
 }
 
 /// 1.0: the default chord (m), taper ratio, speed (m/s) and density (kg/m³) of the
@@ -555,8 +570,14 @@ impl Case {
         shape::check(&table, file)?;
         let copy = table.clone();
         let case: Case = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            let key = e.path().to_string();
-            let message = e.into_inner().message().to_string();
+            let mut key = e.path().to_string();
+            let mut message = e.into_inner().message().to_string();
+            // "missing field `wing`" at the root, whose path is ".": the missing key
+            // itself is named.
+            if let Some(field) = message.strip_prefix("missing field `").and_then(|m| m.strip_suffix('`')) {
+                key = if key == "." { field.to_string() } else { format!("{key}.{field}") };
+                message = "missing: a case must give it (docs/case-file.md lists every key)".into();
+            }
             let reason = shape::named_variants(copy, &key, &message).unwrap_or_else(|| shape::plain(&message));
             CaseError::invalid(file, &key, &reason)
         })?;

@@ -156,7 +156,8 @@ impl Case {
         v.positive("time.periods", t.periods)?;
         v.positive("time.average_periods", t.average_periods)?;
         self.countable("time.steps_per_period", v, t.steps_per_period as f64, MAX_STEPS, "steps")?;
-        self.countable("time.periods", v, t.periods * t.steps_per_period as f64, MAX_STEPS, "steps")?;
+        let steps = t.periods * t.steps_per_period as f64;
+        self.countable("time.periods", v, steps, MAX_STEPS, "steps (time.periods x time.steps_per_period)")?;
         let steps = whole_steps(t.periods, t.steps_per_period)
             .ok_or_else(|| v.err("time.periods", "periods x steps_per_period must be a whole number of steps"))?;
         let window = whole_steps(t.average_periods, t.steps_per_period).ok_or_else(|| {

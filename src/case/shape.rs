@@ -83,6 +83,8 @@ pub(super) fn plain(message: &str) -> String {
         "must be \"flat\" or a NACA 4-digit code such as \"8312\" or 8312".into()
     } else if m.contains("untagged enum LimitCase") {
         "must be \"baseline\", \"none\" or a number".into()
+    } else if let Some((got, want)) = wrong_type(&m) {
+        format!("must be {want}, got {}", cut(got, 40))
     } else {
         // Quoted input (`unknown field `…``) cut, so the list of what is accepted stays.
         m.split('`')
@@ -91,6 +93,21 @@ pub(super) fn plain(message: &str) -> String {
             .collect::<Vec<_>>()
             .join("`")
     }
+}
+
+/// serde's "invalid type: string \"six\", expected usize" (or "invalid value: integer
+/// `-3`, …") as what was given and, in words, what the key takes; `None` for a type
+/// serde names in words already.
+fn wrong_type(m: &str) -> Option<(&str, &'static str)> {
+    let rest = m.strip_prefix("invalid type: ").or_else(|| m.strip_prefix("invalid value: "))?;
+    let (got, expected) = rest.rsplit_once(", expected ")?;
+    let want = match expected {
+        "usize" | "u64" | "u32" | "u16" | "u8" => "a whole number (0, 1, 2, …)",
+        "f64" | "f32" => "a number",
+        "a boolean" => "true or false",
+        _ => return None,
+    };
+    Some((got, want))
 }
 
 /// `s` cut to about `n` characters (with an ellipsis and the length when cut).
@@ -111,6 +128,29 @@ mod tests {
     fn error(sets: &[&str]) -> String {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         Case::from_toml_str(MIN, "t.toml", &sets).expect_err("refused").to_string()
+    }
+
+    /// serde's type names (`usize`) in a user's words, and a missing section named
+    /// as the key (its path is the root, ".").
+    #[test]
+    fn wrong_types_and_missing_sections_are_said_in_words() {
+        assert_eq!(
+            error(&["mesh.chordwise=-3"]),
+            "t.toml: mesh.chordwise: must be a whole number (0, 1, 2, …), got integer `-3`"
+        );
+        assert!(
+            error(&["mesh.chordwise=6.5"]).ends_with("must be a whole number (0, 1, 2, …), got floating point `6.5`")
+        );
+        assert!(
+            error(&["wing.aspect_ratio=\"six\""]).ends_with("wing.aspect_ratio: must be a number, got string \"six\"")
+        );
+        assert!(error(&["wake.free=1"]).ends_with("wake.free: must be true or false, got integer `1`"));
+        let e = Case::from_toml_str("", "empty.toml", &[]).expect_err("refused").to_string();
+        assert!(e.starts_with("empty.toml: wing: missing: a case must give it"), "{e}");
+        let e = Case::from_toml_str("[wing]\n[flight]\nreduced_frequency = 1\n", "w.toml", &[])
+            .expect_err("no")
+            .to_string();
+        assert!(e.starts_with("w.toml: wing.aspect_ratio: missing"), "{e}");
     }
 
     #[test]

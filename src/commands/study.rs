@@ -240,7 +240,9 @@ fn shipped_row(t: u8, r: usize, set: &[String]) -> Result<(Case, PathBuf)> {
     let path = PathBuf::from(format!("table{t}-row{r}.toml"));
     let text = flapwing::cases::shipped(&path.display().to_string())
         .with_context(|| format!("{}: not a shipped case", path.display()))?;
-    Ok((Case::from_toml_str(text, &format!("{} (shipped)", path.display()), set)?, path))
+    let case = Case::from_toml_str(text, &format!("{} (shipped)", path.display()), set)
+        .map_err(|e| e.blamed_on_overrides(set))?;
+    Ok((case, path))
 }
 
 /// Run `table` (2 or 3): row 1 simulated, rows 2–6 optimized in order, each started

@@ -17,7 +17,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a case: prints a one-line summary, writes summary.json, history.csv, wing.vtp, wake.vtp.
+    /// Run a case: prints a one-line summary, writes summary.json, history.csv, wing.vtp, wake.vtp and case.toml.
     Simulate(simulate::Args),
     /// Gradients of the cycle means (and KS) with respect to the morphing design variables.
     Gradient(gradient::Args),

@@ -752,6 +752,53 @@ fn huge_means_are_written_with_an_exponent() {
     assert!(err.contains("warning:") && err.contains("e1") && !err.contains("00000000"), "{err}");
 }
 
+/// A step of central differences that takes a variable where no case may go (a twist
+/// amplitude of 45 ± 100 degrees: a user got dC_L −2.4e-3 for −7.6e-3), or one lost
+/// in the rounding of its value (1e-300: every gradient zero), is refused with the
+/// variable named, before anything runs.
+#[test]
+fn a_finite_difference_step_outside_the_design_space_is_refused() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (step, expected) in [
+        (
+            "100",
+            "--step 1e2: twist1.amplitude_deg ± 1e2 reaches 145, a design the case refuses: morphing.twist1.amplitude_deg: must lie within ±90 deg",
+        ),
+        ("1e-300", "--step 1e-300: too small to difference twist1.amplitude_deg"),
+    ] {
+        let args = ["gradient", "paper-k0.75-twist", "--method", "fd", "--step", step];
+        let (err, out) = refused_in_one_line(dir.path(), &format!("step {step}"), &args);
+        assert!(err.contains(expected), "{step}: {err}");
+        assert!(!out.exists(), "{step}: nothing written");
+    }
+    let o = flapwing(&["gradient", "paper-k0.75-twist", "--method", "fd", "--step", "1e-3", "--out", "g"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let method = json_at(&dir.path().join("g/gradient.json"))["method"].as_str().expect("method").to_string();
+    assert_eq!(method, "fd (central, step 1e-3)");
+}
+
+/// The wing flapped to 90° lies on its mirror image at the stroke's ends, and the
+/// paper lattice's means blow up (C_L about 3e94 on a flat wing): the warning names
+/// the amplitude as the likely cause.
+#[test]
+fn an_impossible_result_names_a_flapping_amplitude_of_90_degrees() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let flat = dir.path().join("flat.toml");
+    std::fs::write(
+        &flat,
+        "[wing]\naspect_ratio = 6\n[flight]\nreduced_frequency = 0.75\n[flapping]\namplitude_deg = 90\n",
+    )
+    .expect("write");
+    let o = flapwing(&["simulate", flat.to_str().expect("utf-8"), "--out", "f"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = json_at(&dir.path().join("f/summary.json"));
+    let warnings = s["warnings"].as_array().expect("warnings");
+    assert!(!warnings.is_empty(), "no warning for C_L {}: pick a case that still fails", s["CL"]);
+    let named =
+        warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("flapping amplitude (deg) 9.000e1 is outside"));
+    assert!(named, "{warnings:?}");
+}
+
 /// A value thousands of characters long is cut in the error that names it (as the
 /// case keys and `--set` values are): one line, the value's start and its length.
 #[test]

@@ -30,8 +30,9 @@ pub struct Args {
     /// chords) [default: 1e-5].
     #[arg(long, value_parser = positive_step)]
     step: Option<f64>,
-    /// Also write modal_sensitivity.csv and step_sensitivity.csv (Figs 10–12: the
-    /// direct method seeded per step, one run per mode and 32 steps).
+    /// Also write modal_sensitivity.csv and step_sensitivity.csv, and their figures
+    /// modal_sensitivity.png and step_sensitivity.png (Figs 10–12: the direct method
+    /// seeded per step, one run per mode and 32 steps).
     #[arg(long)]
     modal: bool,
     /// Differentiate only these variables (repeatable); default: every scheduled coefficient.
@@ -73,6 +74,43 @@ fn positive_step(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--step h` of central differences: refused where `x ± h` is a design the case
+/// refuses (a twist past ±90°: the runs would difference designs no case may have) or
+/// where `h` is lost in the rounding of a variable's value (the difference would be
+/// of nothing, its gradient zero).
+fn check_step(case: &flapwing::case::Case, vars: &[flapwing::core::sensitivity::DesignVariable], h: f64) -> Result<()> {
+    use flapwing::core::sensitivity::Coefficient;
+    for v in vars {
+        if h <= 1e-13 * v.value.abs().max(1.0) {
+            bail!(
+                "--step {h:e}: too small to difference {} (its value {}: a step below 1e-13 of it is lost in \
+                 rounding)",
+                v.name,
+                v.value
+            );
+        }
+        for x in [v.value + h, v.value - h] {
+            let mut shifted = case.clone();
+            let (amplitude, phase, knots) = flapwing::case::edit::schedule_fields(&mut shifted, v.mode);
+            match v.coefficient {
+                Coefficient::Amplitude => *amplitude = Some(x),
+                Coefficient::Phase => *phase = Some(x),
+                Coefficient::Knot(k) => {
+                    if let Some(q) = knots.as_mut().and_then(|q| q.get_mut(k)) {
+                        *q = x
+                    }
+                }
+            }
+            if let Err(e) = shifted.resolve() {
+                let e = e.to_string();
+                let reason = e.strip_prefix("case: ").unwrap_or(&e);
+                bail!("--step {h:e}: {} ± {h:e} reaches {x}, a design the case refuses: {reason}", v.name);
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Compute the gradients; write `gradient.json` (and with `--modal` the modal
 /// sensitivities and their figures); print a one-line summary.
 pub fn run(Args { case, set, method, step, modal, variables: only, out, force, budget }: Args) -> Result<()> {
@@ -111,6 +149,9 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     // Only the variables asked for are differentiated (in the case's order).
     let total = all.len();
     let vars: Vec<_> = all.into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
+    if let Method::FiniteDifference { step } = method {
+        check_step(&case, &vars, step)?;
+    }
     if method == Method::Adjoint {
         // The record beside the run, and the time of about 7 tangent directions (the
         // recorded run and its sweep take 7x a simulation at 12 x 20 / 80).
@@ -146,7 +187,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
             Method::Direct => "direct".to_string(),
             Method::Adjoint => "adjoint".to_string(),
             Method::Dual => "dual".to_string(),
-            Method::FiniteDifference { step } => format!("fd (central, step {step})"),
+            Method::FiniteDifference { step } => format!("fd (central, step {step:e})"),
         },
         "design_variables": g.variables.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
         "values": g.variables.iter().map(|v| v.value).collect::<Vec<_>>(),

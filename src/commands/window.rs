@@ -147,15 +147,6 @@ mod with_gui {
                  frames (run under Xvfb, e.g. `xvfb-run flapwing`, for the window).",
                 path.display()
             );
-            if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
-                // Mesa's Vulkan device-select layer probes for a Wayland display while
-                // the adapters are listed, and libwayland reports the missing runtime
-                // folder on stderr itself.
-                tell!(
-                    "note: Mesa's Vulkan layer may print \"XDG_RUNTIME_DIR is invalid or not set\" below: \
-                     harmless here (NODEVICE_SELECT=1 silences it)."
-                );
-            }
             let args = RenderArgs {
                 case: path,
                 set: args.set,
@@ -196,6 +187,15 @@ mod with_gui {
             wake: args.wake,
             inset: args.inset,
         };
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
+            // Mesa's Vulkan device-select layer probes for a Wayland display while
+            // the adapters are listed, and libwayland reports the missing runtime
+            // folder on stderr itself ("error: …", though nothing failed).
+            tell!(
+                "note: Mesa's Vulkan layer may print \"XDG_RUNTIME_DIR is invalid or not set\" below: \
+                 harmless here (NODEVICE_SELECT=1 silences it)."
+            );
+        }
         let m = headless::render(path, &case, run.path(), &opts)?;
         let dir = run.commit()?;
         say!(

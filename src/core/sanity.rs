@@ -48,6 +48,11 @@ const TAPER_RATIO: Range = Range { what: "taper ratio", low: 0.1, high: 2.0 };
 /// Root pitch (deg): 0 to 5 in the shipped cases.
 const ROOT_PITCH_DEG: Range = Range { what: "root pitch (deg)", low: -20.0, high: 20.0 };
 
+/// Flapping amplitude (deg): 0 to 45 in the shipped cases. Toward ±90 the wing comes
+/// down onto its other half (or its mirror image) at the stroke's ends, closer than
+/// the lattice resolves: the paper lattice's means jump from 89° on.
+const FLAP_AMPLITUDE_DEG: Range = Range { what: "flapping amplitude (deg)", low: -80.0, high: 80.0 };
+
 /// What a run's means are, judged.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Verdict {
@@ -115,6 +120,7 @@ fn likely_cause(p: &Params<f64>) -> String {
         (ASPECT_RATIO, w.span_m * w.span_m / p.reference_area_m2()),
         (TAPER_RATIO, w.taper_ratio),
         (ROOT_PITCH_DEG, p.motion.root_pitch_rad.to_degrees()),
+        (FLAP_AMPLITUDE_DEG, p.motion.flap_amplitude_rad.to_degrees()),
     ];
     let out: Vec<String> = checks
         .iter()

@@ -279,6 +279,10 @@ fn an_interrupted_sweep_keeps_its_optimizations_best_design() {
         .collect();
     assert!(names.iter().all(|n| !n.starts_with('.')), "a private folder left behind: {names:?}");
     assert!(!out.join("points/0002/result").exists(), "no point after the interrupted one runs");
+    // The line counts the points as the tables do (a user saw "0 done, 0 failed,
+    // 2 pending" beside a table with one interrupted).
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("2 points: 0 done, 0 failed, 1 interrupted, 1 pending"), "{said}");
 }
 
 #[test]

@@ -565,6 +565,9 @@ struct Collected {
     rows: usize,
     done: usize,
     failed: Vec<(usize, String)>,
+    /// Points that have not run to their end: interrupted (as the tables say) and
+    /// never started.
+    interrupted: usize,
     pending: usize,
     figures: Vec<String>,
 }
@@ -573,11 +576,12 @@ impl Collected {
     /// Print the summary line; an error naming the failed points, if any.
     fn report(&self, dir: &Path) -> Result<()> {
         say!(
-            "{}: {} points: {} done, {} failed, {} pending{} -> {}",
+            "{}: {} points: {} done, {} failed, {}{} pending{} -> {}",
             dir.display(),
             self.rows,
             self.done,
             self.failed.len(),
+            if self.interrupted > 0 { format!("{} interrupted, ", self.interrupted) } else { String::new() },
             self.pending,
             if self.figures.is_empty() { String::new() } else { format!(", figures {}", self.figures.join(", ")) },
             dir.join("results.csv").display()
@@ -621,7 +625,7 @@ fn collect(dir: &Path) -> Result<Collected> {
             _ => None,
         })
         .collect();
-    Ok(Collected { rows: rows.len(), done, failed, pending: pending + interrupted, figures })
+    Ok(Collected { rows: rows.len(), done, failed, interrupted, pending, figures })
 }
 
 /// Quote `s` for a POSIX shell.
@@ -765,12 +769,12 @@ fn slurm(dir: &Path, pending: &[usize], args: &Args) -> Result<()> {
     }
     let c = collect(dir)?;
     c.report(dir)?;
-    if c.pending > 0 || !status.success() {
+    if c.pending + c.interrupted > 0 || !status.success() {
         let said = if errors.trim().is_empty() { String::new() } else { format!(" ({})", tell_lines(&errors, status)) };
         bail!(
             "Slurm job {id} ended ({status}){said} with {} of {} points not complete (cancelled, timed out or killed: \
              their log.txt says which); the same sweep again submits them",
-            c.pending,
+            c.pending + c.interrupted,
             c.rows
         );
     }

@@ -145,6 +145,16 @@ pub fn value_text(v: &toml::Value) -> String {
     v.to_string()
 }
 
+/// A value's text with an integer written as the float it sets (`45` as `45.0`): the
+/// case reads both as the same number, so a sweep that gives both gives one point
+/// twice.
+fn number_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Integer(i) => toml::Value::Float(*i as f64).to_string(),
+        other => value_text(other),
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Raw {
@@ -248,8 +258,9 @@ impl Spec {
                 ));
             }
             let values = axis_values(value).map_err(|reason| invalid(&at, reason))?;
+            let mut seen = std::collections::HashSet::new();
             if combine == Combine::Product
-                && let Some((i, v)) = values.iter().enumerate().find(|(i, v)| values[..*i].contains(v))
+                && let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !seen.insert(number_text(v)))
             {
                 return Err(invalid(
                     &format!("{at}[{i}]"),
@@ -330,27 +341,41 @@ impl Spec {
     /// its axis and place, then a combination the case refuses by its point.
     pub fn points(&self) -> Result<Vec<Point>, SweepError> {
         let file = self.file.display().to_string();
-        for a in &self.axes {
-            for (i, v) in a.values.iter().enumerate() {
-                let set = [format!("{}={}", a.key, value_text(v))];
-                Case::from_toml_str(&self.base_text, &self.base_name, &set).map_err(|e| SweepError::Invalid {
-                    file: file.clone(),
-                    key: format!("axes.{:?}[{i}] = {}", a.key, value_text(v)),
-                    reason: e.to_string(),
-                })?;
-            }
-        }
+        // A value that the base case refuses alone, for the reason its point is
+        // refused: named by its axis and place. A value valid only beside the others
+        // (`time.periods = 1` with `time.average_periods = 0.5`, where the base
+        // averages over one period) is judged by its points alone.
+        let alone = |key: &str, v: &toml::Value| {
+            Case::from_toml_str(&self.base_text, &self.base_name, &[format!("{key}={}", value_text(v))]).err()
+        };
+        let mut seen = std::collections::HashSet::new();
         (0..self.len())
             .map(|n| {
                 let values = self.values_of(n);
                 let case =
                     Case::from_toml_str(&self.base_text, &self.base_name, &self.overrides(&values)).map_err(|e| {
+                        let reason = e.to_string();
+                        let culprit = self.axes.iter().zip(&values).find_map(|(a, v)| {
+                            let i = a.values.iter().position(|x| x == v)?;
+                            alone(&a.key, v)
+                                .filter(|e| e.to_string() == reason)
+                                .map(|_| format!("axes.{:?}[{i}] = {}", a.key, value_text(v)))
+                        });
                         SweepError::Invalid {
                             file: file.clone(),
-                            key: format!("point {} ({})", folder(n + 1), self.describe(&values)),
-                            reason: e.to_string(),
+                            key: culprit
+                                .unwrap_or_else(|| format!("point {} ({})", folder(n + 1), self.describe(&values))),
+                            reason,
                         }
                     })?;
+                // A zip's rows may repeat (a product's axes were checked value by value).
+                if !seen.insert(values.iter().map(number_text).collect::<Vec<_>>()) {
+                    return Err(SweepError::Invalid {
+                        file: file.clone(),
+                        key: format!("point {} ({})", folder(n + 1), self.describe(&values)),
+                        reason: "is an earlier point again; a sweep runs each point once".into(),
+                    });
+                }
                 Ok(Point { index: n + 1, values, case })
             })
             .collect()

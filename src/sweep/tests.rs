@@ -124,6 +124,26 @@ fn bad_sweeps_are_refused_naming_the_key() {
     assert!(e.contains("not whole"), "{e}");
 }
 
+/// A value the base refuses but its point does not (the base averages over one
+/// period, so `time.periods = 1` alone leaves no step before the window): the sweep
+/// runs; a number given as an integer and as a float, or a zip's row given twice, is
+/// one point twice.
+#[test]
+fn values_are_judged_in_their_points() {
+    let text = "base = \"paper-k0.75\"\n[axes]\n\"time.periods\" = [1.0, 2.0]\n\"time.average_periods\" = [0.5]\n";
+    let points = spec(text).expect("valid").points().expect("every point is valid");
+    assert_eq!(points.len(), 2);
+    let e = err("base = \"paper-k0.75\"\n[axes]\n\"flapping.amplitude_deg\" = [45, 45.0]\n");
+    assert!(e.starts_with("map.toml: axes.\"flapping.amplitude_deg\"[1]: 45.0 is given twice"), "{e}");
+    let zip = "base = \"paper-k0.75\"\ncombine = \"zip\"\n[axes]\n\"flight.reduced_frequency\" = [0.5, 0.25, 0.5]\n\
+               \"flapping.amplitude_deg\" = [30, 45, 30.0]\n";
+    let e = err(zip);
+    assert!(
+        e.contains("point 0003 (flight.reduced_frequency = 0.5, flapping.amplitude_deg = 30.0): is an earlier"),
+        "{e}"
+    );
+}
+
 /// Each value is valid alone, the combination is not: named by its point.
 #[test]
 fn an_invalid_combination_is_named_by_its_point() {

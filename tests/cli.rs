@@ -799,6 +799,43 @@ fn an_impossible_result_names_a_flapping_amplitude_of_90_degrees() {
     assert!(named, "{warnings:?}");
 }
 
+/// Refusals a user's try found unclear: a negative level read as a flag, a warm
+/// start that shares nothing with the case without its file's name, a limit of NaN
+/// called "not a number or a word", a variable named twice taken silently.
+#[test]
+fn optimize_and_converge_refusals_name_what_is_wrong() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let row2 = case("table3-row2.toml");
+    let cases: [(&str, &[&str], &str); 4] = [
+        ("negative level", &["converge", "paper-k0.75", "--levels", "-1,1"], "--levels \"-1,1\": expected positive"),
+        (
+            "warm start",
+            &["optimize", "table3-row3", "--warm-start", &row2],
+            "table3-row2.toml: it shares no design variable with the case",
+        ),
+        (
+            "nan limit",
+            &["optimize", "table3-row2", "--set", "optimize.min_lift=nan"],
+            "must be a finite number, got NaN",
+        ),
+        (
+            "variable twice",
+            &[
+                "optimize",
+                "table3-row5",
+                "--set",
+                "optimize.variables=[\"twist1.knots_deg[0]\", \"twist1.knots_deg[0]\"]",
+            ],
+            "--set: optimize.variables[1]: `twist1.knots_deg[0]` is named twice",
+        ),
+    ];
+    for (what, args, says) in cases {
+        let (err, out) = refused_in_one_line(dir.path(), what, args);
+        assert!(err.contains(says), "{what}: {err}");
+        assert!(!out.exists(), "{what}: nothing written");
+    }
+}
+
 /// A value thousands of characters long is cut in the error that names it (as the
 /// case keys and `--set` values are): one line, the value's start and its length.
 #[test]

@@ -33,8 +33,12 @@ impl Case {
             LimitCase::Value(x) if x.is_finite() => Ok(Limit::AtLeast(*x)),
             LimitCase::Word(w) if w == "baseline" => Ok(Limit::Baseline),
             LimitCase::Word(w) if w == "none" => Ok(Limit::None),
+            LimitCase::Value(x) => Err(v.err(key, &format!("must be a finite number, got {x}"))),
             _ => Err(v.err(key, "must be \"baseline\", \"none\" or a number")),
         };
+        if let Some((i, name)) = o.variables.iter().enumerate().find(|(i, n)| o.variables[..*i].contains(n)) {
+            return Err(v.err(&format!("optimize.variables[{i}]"), &format!("`{name}` is named twice")));
+        }
         let sin_cos = o.sinusoids == Sinusoids::SinCos;
         v.fraction("optimize.ftol_rel", o.ftol_rel, "a relative tolerance")?;
         v.fraction("optimize.xtol_rel", o.xtol_rel, "a relative tolerance")?;

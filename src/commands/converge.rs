@@ -22,7 +22,7 @@ pub struct Args {
     /// Refinement factors, coarsest first: each multiplies the chordwise and spanwise
     /// panels and the steps a period (so the wake panels keep their length in chordwise
     /// panels), and must give whole numbers of each.
-    #[arg(long, default_value = "1,1.5,2")]
+    #[arg(long, default_value = "1,1.5,2", allow_hyphen_values = true)]
     levels: String,
     /// Output folder (default: a fresh runs/<case>-converge-NNN).
     #[arg(long)]
@@ -60,7 +60,7 @@ pub fn run(Args { case, set, levels, out, force, budget }: Args) -> Result<()> {
         .split(',')
         .map(|s| s.trim().parse::<f64>().ok().filter(|f| f.is_finite() && *f > 0.0))
         .collect::<Option<_>>()
-        .with_context(|| format!("--levels {said}: expected refinement factors like 1,1.5,2"))?;
+        .with_context(|| format!("--levels {said}: expected positive refinement factors like 1,1.5,2"))?;
     if factors.len() < 2 || factors.windows(2).any(|w| w[1] <= w[0]) {
         bail!("--levels {said}: give two or more factors, increasing (coarsest first), e.g. 1,1.5,2");
     }

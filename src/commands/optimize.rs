@@ -73,6 +73,13 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
         bail!("--warm-start {}: it has no design variable (no morphing mode has a schedule)", file.display());
     }
     let params = case.resolve()?;
+    if let (Some(w), Some(file)) = (&warm, &warm_start) {
+        // Before any work: a start that shares nothing with the case, named by its file.
+        let settings = case.optimize_settings()?;
+        let problem =
+            Problem::with_settings(params.clone(), settings.clone()).with_context(|| format!("{}", path.display()))?;
+        starting_point(&problem, Some(w), settings).with_context(|| format!("--warm-start {}", file.display()))?;
+    }
     let variables = flapwing::core::sensitivity::design_variables(&params).len();
     let record = flapwing::core::sensitivity::preferred_method_bytes(&params, variables);
     super::within_budget_with(path, &params, variables, record, budget)?;
@@ -231,7 +238,7 @@ pub fn optimize_case(
     let settings = case.optimize_settings()?;
     let problem =
         Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
-    let (x0, start_warnings) = starting_point(&problem, warm, settings)?;
+    let (x0, start_warnings) = starting_point(&problem, warm, settings).context("the warm start")?;
     let started = Instant::now();
     let name = path.file_stem().map_or("optimize".into(), |s| s.to_string_lossy().into_owned());
     let count = starts.count.max(1);
@@ -353,7 +360,7 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
     let mut x0: Vec<f64> = problem.variables.iter().map(|v| v.value).collect();
     if let Some(w) = warm {
         let all = Settings { free: None, ..settings };
-        let start = Problem::with_settings(w.resolve()?, all).context("the warm start")?;
+        let start = Problem::with_settings(w.resolve()?, all)?;
         let mut shared = 0;
         for (k, v) in problem.variables.iter().enumerate() {
             if let Some(s) = start.variables.iter().find(|s| s.name == v.name) {
@@ -364,7 +371,7 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
         if shared == 0 {
             let names = |p: &Problem| p.variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
             bail!(
-                "--warm-start: it shares no design variable with the case (it has {}; the case has {})",
+                "it shares no design variable with the case (it has {}; the case has {})",
                 names(&start),
                 names(problem)
             );

@@ -836,6 +836,27 @@ fn optimize_and_converge_refusals_name_what_is_wrong() {
     }
 }
 
+/// An optimization that ends where it started says so: Table 3 row 2 at a root pitch
+/// of 6° stays at the unmorphed wing (its lift constraint active there; at 5° it
+/// climbs to η 0.47), and a user read its "feasible, FtolReached" as an optimum.
+#[test]
+fn an_optimum_that_is_its_start_is_warned_of() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = flapwing(&["optimize", "table3-row2", "--set", "flight.root_pitch_deg=6", "--out", "s"], dir.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let s = json_at(&dir.path().join("s/summary.json"));
+    let (eta, start) = (s["efficiency"].as_f64().expect("eta"), s["baseline"]["efficiency"].as_f64().expect("start"));
+    assert!((eta - start).abs() <= 1e-6 * start, "it moved now ({start} to {eta}): pick a case that stays");
+    assert!(err.contains("warning: ") && err.contains("the optimum is the start"), "{err}");
+    let warnings = s["warnings"].as_array().expect("warnings");
+    assert!(warnings.iter().any(|w| w.as_str().is_some_and(|w| w.contains("the optimum is the start"))), "{s}");
+    // Where it climbs, no such warning.
+    let o = flapwing(&["optimize", "table3-row2", "--out", "c"], dir.path());
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("the optimum is the start"));
+}
+
 /// A value thousands of characters long is cut in the error that names it (as the
 /// case keys and `--set` values are): one line, the value's start and its length.
 #[test]

@@ -196,6 +196,17 @@ pub enum Warning {
         /// Its central difference, step [`GRADIENT_CHECK_STEP`].
         central: f64,
     },
+    /// SLSQP converged at a design whose efficiency is the start's (to 1e-6
+    /// relative): it found no ascent from the start that keeps the constraints. Right for a start at an
+    /// optimum; from the unmorphed wing with its lift constraint active, a sign that
+    /// its first linearization saw none (Table 3 row 2 at a root pitch of 6° stays
+    /// there, at 5° it climbs to η 0.47).
+    NoProgress {
+        /// The start's efficiency.
+        start: f64,
+        /// The chosen design's.
+        chosen: f64,
+    },
     /// The gradient check's simulations failed, for this reason.
     GradientCheckFailed(String),
 }
@@ -222,6 +233,12 @@ impl std::fmt::Display for Warning {
                  design here and the gradients follow the roughness, so this optimum may not be one (at high \
                  reduced frequency a larger wake.core_radius_chords smooths them; docs/paper-results.md, \
                  \"Gradients at refined resolutions\")"
+            ),
+            Warning::NoProgress { start, chosen } => write!(
+                f,
+                "the optimum is the start (efficiency {start:.6} there, {chosen:.6} at the optimum): SLSQP found no \
+                 better design from it that keeps the constraints; unless the start is known to be an optimum, \
+                 other starts may find one (optimize --starts N, or a start off the unmorphed wing)"
             ),
             Warning::GradientCheckFailed(why) => write!(f, "the gradient check could not simulate: {why}"),
         }
@@ -331,6 +348,13 @@ impl Outcome {
         }
         if self.best.is_none() {
             out.push(Warning::Infeasible);
+        }
+        // Only where SLSQP says it converged: a limit or an early end is warned of above.
+        if let (Status::Converged(_), Some(b), Some(first)) = (&self.status, self.best, self.history.first()) {
+            let (start, chosen) = (first.efficiency(), self.history[b].efficiency());
+            if self.history.len() > 1 && (chosen - start).abs() <= 1e-6 * start.abs() {
+                out.push(Warning::NoProgress { start, chosen });
+            }
         }
         out
     }

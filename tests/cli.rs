@@ -857,6 +857,22 @@ fn an_optimum_that_is_its_start_is_warned_of() {
     assert!(!String::from_utf8_lossy(&o.stderr).contains("the optimum is the start"));
 }
 
+/// A row that stopped at the evaluation limit says so in the tables, not only on
+/// stderr (a user read its "done" as an optimum).
+#[test]
+fn a_study_rows_warnings_are_in_its_tables() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = flapwing(&["study", "table3", "--rows", "2", "--max-iter", "2", "--out", "st"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(dir.path().join("st/table.csv")).expect("table.csv");
+    let mut r = csv::Reader::from_reader(table.as_bytes());
+    let col = r.headers().expect("header").iter().position(|h| h == "warnings").expect("warnings column");
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.expect("record")).collect();
+    assert!(rows[0][col].contains("stopped at the evaluation limit (2)"), "{table}");
+    let md = std::fs::read_to_string(dir.path().join("st/table.md")).expect("table.md");
+    assert!(md.contains("Row 2: warning: stopped at the evaluation limit (2)"), "{md}");
+}
+
 /// A value thousands of characters long is cut in the error that names it (as the
 /// case keys and `--set` values are): one line, the value's start and its length.
 #[test]

@@ -84,11 +84,8 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
             }
             earlier.push(case.clone());
         }
-        if let Some(w) = warm_for(&warm, r) {
-            let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
-            if k != own {
-                tell!("row {r}: warning: the warm start {} is at k = {k}, the row at k = {own}", w.file.display());
-            }
+        if let Some(said) = warm_for(&warm, r).and_then(|w| other_frequency(w, &case)) {
+            tell!("row {r}: warning: {said}");
         }
         let params = case.resolve()?;
         let variables = flapwing::core::sensitivity::design_variables(&params);
@@ -142,6 +139,12 @@ pub struct WarmStart {
 }
 
 /// Row `r`'s warm start, if it has one.
+/// The warning for a warm start at another reduced frequency than its row's case.
+fn other_frequency(w: &WarmStart, case: &Case) -> Option<String> {
+    let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
+    (k != own).then(|| format!("the warm start {} is at k = {k}, the row at k = {own}", w.file.display()))
+}
+
 fn warm_for(warm: &[WarmStart], r: usize) -> Option<&WarmStart> {
     warm.iter().find(|w| w.row == r)
 }
@@ -228,6 +231,9 @@ pub struct StudyRow {
     pub seconds: f64,
     /// Why the row failed (its numbers are then NaN); `None` when it ran.
     pub error: Option<String>,
+    /// What its optimization warned of (an evaluation limit, an early end, a warm
+    /// start at another frequency), as the command line said it.
+    pub warnings: Vec<String>,
     /// Ctrl-C or SIGTERM ended its optimization: its design is the best so far.
     pub interrupted: bool,
 }
@@ -307,7 +313,9 @@ pub fn study(
                             tell!("row {r}: warning: {w}");
                         }
                         optima.push(o.optimum.clone());
-                        optimized_row(r, &title, paper[r - 1], &o)
+                        let mut row = optimized_row(r, &title, paper[r - 1], &o);
+                        row.warnings.splice(0..0, warm.and_then(|w| other_frequency(w, &case)));
+                        row
                     })
                 })
         };
@@ -371,6 +379,7 @@ fn simulated_row(r: usize, title: &str, paper: f64, path: &Path, case: &Case, st
         simulations: 1,
         seconds: started.elapsed().as_secs_f64(),
         error: None,
+        warnings: Vec::new(),
         interrupted: false,
     })
 }
@@ -393,6 +402,7 @@ fn optimized_row(r: usize, title: &str, paper: f64, o: &Optimized) -> StudyRow {
         simulations: o.simulations,
         seconds: o.seconds,
         error: None,
+        warnings: o.warnings.clone(),
         interrupted: o.interrupted,
     }
 }
@@ -415,6 +425,7 @@ fn failed_row(r: usize, title: String, paper: f64, started: Instant, e: &anyhow:
         simulations: 0,
         seconds: started.elapsed().as_secs_f64(),
         error: Some(format!("{e:#}")),
+        warnings: Vec::new(),
         interrupted: false,
     }
 }
@@ -450,6 +461,7 @@ fn write_table(
         "error",
         "warm_start",
         "status",
+        "warnings",
     ])?;
     let mut md = format!(
         "# Table {table}: flapwing beside Stanford & Beran (2010)\n\n\
@@ -485,6 +497,7 @@ fn write_table(
                 (None, false) => "done",
             }
             .to_string(),
+            r.warnings.join("; "),
         ])?;
         md.push_str(&format!(
             "| {} | {} | {:.3} | {:+.3} | {:.4} | {:.4} | {:+.4} | {:.4} | {:.4} | {:.4} | {} | {} | {} | {} | {:.1} |\n",
@@ -523,6 +536,9 @@ fn write_table(
         }
         if r.interrupted {
             md.push_str(&format!("\nRow {} was interrupted: its design is the best so far, not an optimum.\n", r.row));
+        }
+        for w in &r.warnings {
+            md.push_str(&format!("\nRow {}: warning: {w}\n", r.row));
         }
     }
     output::write_atomic(&dir.join("table.csv"), &w.into_inner().map_err(|e| e.into_error())?)

@@ -77,7 +77,8 @@ fn a_sweep_equals_its_points_run_one_by_one() {
             "efficiency",
             "seconds",
             "status",
-            "error"
+            "error",
+            "warnings"
         ]
     );
     assert_eq!(rows.len(), 5, "a header and four points");
@@ -85,7 +86,7 @@ fn a_sweep_equals_its_points_run_one_by_one() {
     assert_eq!(values, [("0.5", "30.0"), ("0.5", "45.0"), ("0.75", "30.0"), ("0.75", "45.0")]);
     assert!(root.join("map/maps.png").is_file(), "a heat map for two axes");
     for (k, row) in rows[1..].iter().enumerate() {
-        assert_eq!(row[8], "done");
+        assert_eq!((row[8].as_str(), row[10].as_str()), ("done", ""), "no warning");
         // The point's case, simulated by hand with the axis values set on the base case.
         let by_hand = format!("one-{k}");
         let set_k = format!("flight.reduced_frequency={}", row[1]);
@@ -176,7 +177,8 @@ fn a_killed_sweep_resumes_without_recomputing_finished_points() {
     assert_eq!(complete(&out, 8).len(), 8);
     assert!(running_points(&out).is_empty());
     let rows = csv(&out.join("results.csv"));
-    assert!(rows[1..].iter().all(|r| r[r.len() - 2] == "done"), "{rows:?}");
+    let status = rows[0].iter().position(|h| h == "status").expect("status column");
+    assert!(rows[1..].iter().all(|r| r[status] == "done"), "{rows:?}");
     // What the killed point left (its private folder) is gone.
     for i in 1..=8 {
         let names: Vec<String> = std::fs::read_dir(out.join(format!("points/{i:04}")))
@@ -283,6 +285,25 @@ fn an_interrupted_sweep_keeps_its_optimizations_best_design() {
     // 2 pending" beside a table with one interrupted).
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains("2 points: 0 done, 0 failed, 1 interrupted, 1 pending"), "{said}");
+}
+
+/// A point whose means are impossible (k = 1e9: a time step of 5e-10 panel lengths)
+/// is done, and its warning is in both tables: a user read a "done" C_P of −186 as a
+/// result.
+#[test]
+fn a_points_warnings_are_in_the_tables() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    let spec = sweep_file(root, "k.toml", "\"flight.reduced_frequency\" = [0.75, 1e9]\n");
+    let o = flapwing(&["sweep", spec.to_str().expect("path"), "--out", "k", "--jobs", "1"], root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = csv(&root.join("k/results.csv"));
+    let col = rows[0].iter().position(|h| h == "warnings").expect("warnings column");
+    assert_eq!((rows[1][col - 2].as_str(), rows[1][col].as_str()), ("done", ""));
+    assert_eq!(rows[2][col - 2], "done");
+    assert!(rows[2][col].contains("validated"), "the likely cause: {:?}", rows[2]);
+    let md = std::fs::read_to_string(root.join("k/results.md")).expect("results.md");
+    assert!(md.contains("| done (warned) |") && md.contains("Point 0002: warning: "), "{md}");
 }
 
 #[test]
@@ -429,7 +450,8 @@ fn a_duplicated_or_requeued_task_cannot_corrupt_a_point() {
     assert!(o.status.success(), "{}", stderr(&o));
     let rows = csv(&root.join("one/results.csv"));
     assert_eq!(rows.len(), 2);
-    assert_eq!(rows[1][rows[0].len() - 2], "done");
+    let status = rows[0].iter().position(|h| h == "status").expect("status column");
+    assert_eq!(rows[1][status], "done");
 }
 
 /// Whether a Slurm cluster answers here (`sinfo`); without one the test is skipped,

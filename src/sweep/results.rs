@@ -167,6 +167,9 @@ pub struct Row {
     pub feasible: Option<bool>,
     /// The run's seconds.
     pub seconds: Option<f64>,
+    /// What the run warned of (impossible means, an optimizer's early end), from its
+    /// result's `warnings`.
+    pub warnings: Vec<String>,
 }
 
 /// Every point of the sweep in `dir`, in order.
@@ -186,6 +189,7 @@ fn row(dir: &Path, p: &ManifestPoint, command: Command) -> Row {
         optimum: None,
         feasible: None,
         seconds: None,
+        warnings: Vec::new(),
     };
     if !matches!(r.state, State::Done | State::Interrupted) {
         return r;
@@ -194,6 +198,7 @@ fn row(dir: &Path, p: &ManifestPoint, command: Command) -> Row {
     let Ok(j) = read_json(&file) else { return r };
     let f = |v: &serde_json::Value| v.as_f64();
     r.seconds = f(&j["seconds"]);
+    r.warnings = j["warnings"].as_array().into_iter().flatten().filter_map(|w| w.as_str().map(String::from)).collect();
     match command {
         Command::Simulate => r.means = Some([f(&j["CL"]), f(&j["CT"]), f(&j["CP"]), f(&j["efficiency"])]),
         Command::Gradient => {
@@ -218,7 +223,7 @@ fn exact(v: Option<f64>) -> String {
 
 /// `results.csv`: `point`, one column per axis key, `CL`, `CT`, `CP`, `efficiency`
 /// (for `optimize` the start's, then `optimum_CL` … `optimum_efficiency`, `feasible`),
-/// `seconds`, `status`, `error`.
+/// `seconds`, `status`, `error`, `warnings` (the run's, joined by "; ").
 pub fn csv(m: &Manifest, rows: &[Row]) -> Result<Vec<u8>, csv::Error> {
     let optimize = m.command().is_some_and(|c| c == Command::Optimize);
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -228,7 +233,7 @@ pub fn csv(m: &Manifest, rows: &[Row]) -> Result<Vec<u8>, csv::Error> {
     if optimize {
         head.extend(["optimum_CL", "optimum_CT", "optimum_CP", "optimum_efficiency", "feasible"].map(String::from));
     }
-    head.extend(["seconds", "status", "error"].map(String::from));
+    head.extend(["seconds", "status", "error", "warnings"].map(String::from));
     w.write_record(&head)?;
     for r in rows {
         let mut rec = vec![r.point.to_string()];
@@ -244,6 +249,7 @@ pub fn csv(m: &Manifest, rows: &[Row]) -> Result<Vec<u8>, csv::Error> {
             State::Failed(e) | State::Damaged(e) => e.clone(),
             _ => String::new(),
         });
+        rec.push(r.warnings.join("; "));
         w.write_record(&rec)?;
     }
     w.into_inner().map_err(|e| e.into_error().into())
@@ -285,12 +291,16 @@ pub fn markdown(m: &Manifest, rows: &[Row], figures: &[String], notes: &[String]
             cells.push(r.feasible.map_or_else(|| "—".into(), |b| if b { "yes".into() } else { "NO".into() }));
         }
         cells.push(r.seconds.map_or_else(|| "—".into(), |s| format!("{s:.2}")));
-        cells.push(r.state.word().into());
+        let warned = if r.warnings.is_empty() { "" } else { " (warned)" };
+        cells.push(format!("{}{warned}", r.state.word()));
         md.push_str(&format!("| {} |\n", cells.join(" | ")));
     }
     for r in rows {
         if let State::Failed(e) | State::Damaged(e) = &r.state {
             md.push_str(&format!("\nPoint {} failed: {e}\n", folder(r.point)));
+        }
+        for w in &r.warnings {
+            md.push_str(&format!("\nPoint {}: warning: {w}\n", folder(r.point)));
         }
     }
     for n in notes {

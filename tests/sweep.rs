@@ -306,6 +306,31 @@ fn a_points_warnings_are_in_the_tables() {
     assert!(md.contains("| done (warned) |") && md.contains("Point 0002: warning: "), "{md}");
 }
 
+/// A warm start that shares no design variable with the points (Table 3 row 2's
+/// twist for row 3's bend) is refused before anything runs, as a missing one is: a
+/// user's sweep ran every point to that failure and drew its figures from nothing.
+#[test]
+fn a_warm_start_that_fits_no_point_is_refused_up_front() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    let row2 = format!("{}/assets/cases/table3-row2.toml", env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(row2, root.join("twist.toml")).expect("copy");
+    std::fs::write(
+        root.join("warm.toml"),
+        "base = \"table3-row3\"\ncommand = \"optimize\"\nargs = [\"--warm-start\", \"twist.toml\"]\n[axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n",
+    )
+    .expect("write");
+    let o = flapwing(&["sweep", "warm.toml", "--out", "w"], root);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("point 0001") && err.contains("args: --warm-start") && err.contains("shares no design variable"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!root.join("w").exists(), "nothing written");
+}
+
 #[test]
 fn a_failing_point_is_recorded_and_the_others_run() {
     let dir = tempfile::tempdir().expect("temp dir");

@@ -75,10 +75,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     let params = case.resolve()?;
     if let (Some(w), Some(file)) = (&warm, &warm_start) {
         // Before any work: a start that shares nothing with the case, named by its file.
-        let settings = case.optimize_settings()?;
-        let problem =
-            Problem::with_settings(params.clone(), settings.clone()).with_context(|| format!("{}", path.display()))?;
-        starting_point(&problem, Some(w), settings).with_context(|| format!("--warm-start {}", file.display()))?;
+        check_warm_start(path, &case, w).with_context(|| format!("--warm-start {}", file.display()))?;
     }
     let variables = flapwing::core::sensitivity::design_variables(&params).len();
     let record = flapwing::core::sensitivity::preferred_method_bytes(&params, variables);
@@ -352,6 +349,15 @@ pub fn optimize_case(
         warnings,
         interrupted,
     })
+}
+
+/// Whether `warm` can start an optimization of `case` (named `path`): it shares a
+/// design variable with it (checked before any work, as the run checks it).
+pub fn check_warm_start(path: &Path, case: &Case, warm: &Case) -> Result<()> {
+    let settings = case.optimize_settings()?;
+    let problem =
+        Problem::with_settings(case.resolve()?, settings.clone()).with_context(|| format!("{}", path.display()))?;
+    starting_point(&problem, Some(warm), settings).map(|_| ())
 }
 
 /// The start: the case's variables, those the warm start names replaced by its

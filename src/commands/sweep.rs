@@ -105,10 +105,21 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
     let abs = std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
     let (extra, warm) = command_args(&spec, spec_path, &abs, args.budget.allow_large)?;
     let variables = values_of(&extra, "--variable");
+    let warm_case = match &warm {
+        Some(bytes) => Some(
+            flapwing::case::Case::from_toml_str(&String::from_utf8_lossy(bytes), "--warm-start", &[])
+                .with_context(|| format!("{file}: args"))?,
+        ),
+        None => None,
+    };
     let mut seconds = 0.0;
     for p in &points {
         let name = || format!("{file}: point {} ({})", folder(p.index), spec.describe(&p.values));
         let params = p.case.resolve().with_context(name)?;
+        if let Some(w) = &warm_case {
+            super::optimize::check_warm_start(Path::new("case.toml"), &p.case, w)
+                .with_context(|| format!("{}: args: --warm-start", name()))?;
+        }
         let directions = match spec.command {
             SweepCommand::Simulate => 0,
             _ => {

@@ -762,7 +762,7 @@ fn a_finite_difference_step_outside_the_design_space_is_refused() {
     for (step, expected) in [
         (
             "100",
-            "--step 1e2: twist1.amplitude_deg ± 1e2 reaches 145, a design the case refuses: morphing.twist1.amplitude_deg: must lie within ±90 deg",
+            "--step 100: twist1.amplitude_deg ± 100 reaches 145, a design the case refuses: morphing.twist1.amplitude_deg: must lie within ±90 deg",
         ),
         ("1e-300", "--step 1e-300: too small to difference twist1.amplitude_deg"),
     ] {
@@ -774,7 +774,7 @@ fn a_finite_difference_step_outside_the_design_space_is_refused() {
     let o = flapwing(&["gradient", "paper-k0.75-twist", "--method", "fd", "--step", "1e-3", "--out", "g"], dir.path());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let method = json_at(&dir.path().join("g/gradient.json"))["method"].as_str().expect("method").to_string();
-    assert_eq!(method, "fd (central, step 1e-3)");
+    assert_eq!(method, "fd (central, step 0.001)");
 }
 
 /// The wing flapped to 90° lies on its mirror image at the stroke's ends, and the

@@ -304,6 +304,7 @@ fn a_points_warnings_are_in_the_tables() {
     assert!(rows[2][col].contains("validated"), "the likely cause: {:?}", rows[2]);
     let md = std::fs::read_to_string(root.join("k/results.md")).expect("results.md");
     assert!(md.contains("| done (warned) |") && md.contains("Point 0002: warning: "), "{md}");
+    assert!(md.contains("e27 |") && !md.contains("6892456"), "a diverged point's C_P with an exponent: {md}");
 }
 
 /// A warm start that shares no design variable with the points (Table 3 row 2's
@@ -324,11 +325,30 @@ fn a_warm_start_that_fits_no_point_is_refused_up_front() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
-        err.contains("point 0001") && err.contains("args: --warm-start") && err.contains("shares no design variable"),
+        err.contains("point 0001") && err.contains("args: --warm-start twist.toml") && err.contains("shares no design"),
         "{err}"
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!root.join("w").exists(), "nothing written");
+}
+
+/// A central-difference step that takes a point's variable where no case may go is
+/// refused before any point runs, as `gradient` refuses it.
+#[test]
+fn a_gradient_sweeps_step_is_checked_up_front() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let root = dir.path();
+    std::fs::write(
+        root.join("fd.toml"),
+        "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [\"--method\", \"fd\", \"--step\", \"100\"]\n\
+         [axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n",
+    )
+    .expect("write");
+    let o = flapwing(&["sweep", "fd.toml", "--out", "fd"], root);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("point 0001") && err.contains("args: --step 100: twist1.amplitude_deg ± 100"), "{err}");
+    assert!(!root.join("fd").exists(), "nothing written");
 }
 
 #[test]

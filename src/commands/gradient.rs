@@ -80,10 +80,11 @@ fn positive_step(s: &str) -> Result<f64, String> {
 /// of nothing, its gradient zero).
 fn check_step(case: &flapwing::case::Case, vars: &[flapwing::core::sensitivity::DesignVariable], h: f64) -> Result<()> {
     use flapwing::core::sensitivity::Coefficient;
+    let h_said = short(h);
     for v in vars {
         if h <= 1e-13 * v.value.abs().max(1.0) {
             bail!(
-                "--step {h:e}: too small to difference {} (its value {}: a step below 1e-13 of it is lost in \
+                "--step {h_said}: too small to difference {} (its value {}: a step below 1e-13 of it is lost in \
                  rounding)",
                 v.name,
                 v.value
@@ -104,11 +105,29 @@ fn check_step(case: &flapwing::case::Case, vars: &[flapwing::core::sensitivity::
             if let Err(e) = shifted.resolve() {
                 let e = e.to_string();
                 let reason = e.strip_prefix("case: ").unwrap_or(&e);
-                bail!("--step {h:e}: {} ± {h:e} reaches {x}, a design the case refuses: {reason}", v.name);
+                bail!(
+                    "--step {h_said}: {} ± {h_said} reaches {}, a design the case refuses: {reason}",
+                    v.name,
+                    short(x)
+                );
             }
         }
     }
     Ok(())
+}
+
+/// [`check_step`] for the variables `only` names (all where empty) of `case`: a
+/// sweep's points, before any of them runs.
+pub fn check_step_of(case: &flapwing::case::Case, only: &[String], h: f64) -> Result<()> {
+    let vars: Vec<_> =
+        design_variables(&case.resolve()?).into_iter().filter(|v| only.is_empty() || only.contains(&v.name)).collect();
+    check_step(case, &vars, h)
+}
+
+/// A number as typed (`100`, `0.001`), or with an exponent where that runs long
+/// (`1e300`, `1e-300`).
+fn short(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e6).contains(&x.abs()) { format!("{x:e}") } else { format!("{x}") }
 }
 
 /// Compute the gradients; write `gradient.json` (and with `--modal` the modal
@@ -187,7 +206,7 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
             Method::Direct => "direct".to_string(),
             Method::Adjoint => "adjoint".to_string(),
             Method::Dual => "dual".to_string(),
-            Method::FiniteDifference { step } => format!("fd (central, step {step:e})"),
+            Method::FiniteDifference { step } => format!("fd (central, step {})", short(step)),
         },
         "design_variables": g.variables.iter().map(|v| v.name.clone()).collect::<Vec<_>>(),
         "values": g.variables.iter().map(|v| v.value).collect::<Vec<_>>(),

@@ -117,8 +117,16 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
         let name = || format!("{file}: point {} ({})", folder(p.index), spec.describe(&p.values));
         let params = p.case.resolve().with_context(name)?;
         if let Some(w) = &warm_case {
+            let given = values_of(&spec.args, "--warm-start").pop().map(|(_, g)| g).unwrap_or_default();
             super::optimize::check_warm_start(Path::new("case.toml"), &p.case, w)
-                .with_context(|| format!("{}: args: --warm-start", name()))?;
+                .with_context(|| format!("{}: args: --warm-start {given}", name()))?;
+        }
+        if spec.command == SweepCommand::Gradient
+            && values_of(&extra, "--method").pop().is_some_and(|(_, m)| m == "fd")
+            && let Some(h) = values_of(&extra, "--step").pop().and_then(|(_, h)| h.trim().parse::<f64>().ok())
+        {
+            let only: Vec<String> = variables.iter().map(|(_, v)| v.clone()).collect();
+            super::gradient::check_step_of(&p.case, &only, h).with_context(|| format!("{}: args", name()))?;
         }
         let directions = match spec.command {
             SweepCommand::Simulate => 0,

@@ -356,7 +356,8 @@ impl Spec {
                     Case::from_toml_str(&self.base_text, &self.base_name, &self.overrides(&values)).map_err(|e| {
                         let reason = e.to_string();
                         let culprit = self.axes.iter().zip(&values).find_map(|(a, v)| {
-                            let i = a.values.iter().position(|x| x == v)?;
+                            // By text: a NaN is not equal to itself.
+                            let i = a.values.iter().position(|x| number_text(x) == number_text(v))?;
                             alone(&a.key, v)
                                 .filter(|e| e.to_string() == reason)
                                 .map(|_| format!("axes.{:?}[{i}] = {}", a.key, value_text(v)))

@@ -281,7 +281,8 @@ pub fn markdown(m: &Manifest, rows: &[Row], figures: &[String], notes: &[String]
     }
     head.extend(["s", "status"].map(String::from));
     md.push_str(&format!("| {} |\n|{}\n", head.join(" | "), "---|".repeat(head.len())));
-    let four = |v: Option<f64>| v.map_or_else(|| "—".to_string(), |x| format!("{x:.4}"));
+    // Four decimals, or an exponent from 1e5 on (a diverged point's C_P of 6.9e27).
+    let four = |v: Option<f64>| v.map_or_else(|| "—".to_string(), |x| crate::core::sanity::Shown(x).to_string());
     for r in rows {
         let mut cells = vec![folder(r.point)];
         cells.extend(r.values.iter().map(|v| v.replace('|', "\\|")));

@@ -86,6 +86,8 @@ fn bad_sweeps_are_refused_naming_the_key() {
     assert!(e.contains("reduced_frequncy"), "{e}");
     let e = err("base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = [0.25, -1.0]\n");
     assert!(e.starts_with("map.toml: axes.\"flight.reduced_frequency\"[1] = -1.0: "), "{e}");
+    let e = err("base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = [0.25, nan]\n");
+    assert!(e.starts_with("map.toml: axes.\"flight.reduced_frequency\"[1] = nan: "), "{e}");
     let e = err("base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = 0.25\n");
     assert!(e.contains("must be a list of values"), "{e}");
     let e = err("base = \"paper-k0.75\"\n[axes]\n\"flight.reduced_frequency\" = []\n");

@@ -38,6 +38,19 @@ fn sweep_file(dir: &Path, name: &str, axes: &str) -> PathBuf {
 const TWO_BY_TWO: &str =
     "\"flight.reduced_frequency\" = [0.5, 0.75]\n\"flapping.amplitude_deg\" = { from = 30.0, to = 45.0, count = 2 }\n";
 
+/// Sweep file `name` with `text`, run into `out`: refused in one line with exit 1 and
+/// nothing written; its line.
+fn refused_sweep(root: &Path, name: &str, text: &str) -> String {
+    std::fs::write(root.join(name), text).expect("write");
+    let out = format!("{name}.out");
+    let o = flapwing(&["sweep", name, "--out", &out], root);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{name}: one line: {err}");
+    assert!(!root.join(&out).exists(), "{name}: nothing written");
+    err
+}
+
 fn csv(path: &Path) -> Vec<Vec<String>> {
     let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let head: Vec<String> = r.headers().expect("header").iter().map(String::from).collect();
@@ -316,39 +329,15 @@ fn a_warm_start_that_fits_no_point_is_refused_up_front() {
     let root = dir.path();
     let row2 = format!("{}/assets/cases/table3-row2.toml", env!("CARGO_MANIFEST_DIR"));
     std::fs::copy(row2, root.join("twist.toml")).expect("copy");
-    std::fs::write(
-        root.join("warm.toml"),
+    let err = refused_sweep(
+        root,
+        "warm.toml",
         "base = \"table3-row3\"\ncommand = \"optimize\"\nargs = [\"--warm-start\", \"twist.toml\"]\n[axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n",
-    )
-    .expect("write");
-    let o = flapwing(&["sweep", "warm.toml", "--out", "w"], root);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    );
     assert!(
         err.contains("point 0001") && err.contains("args: --warm-start twist.toml") && err.contains("shares no design"),
         "{err}"
     );
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(!root.join("w").exists(), "nothing written");
-}
-
-/// A central-difference step that takes a point's variable where no case may go is
-/// refused before any point runs, as `gradient` refuses it.
-#[test]
-fn a_gradient_sweeps_step_is_checked_up_front() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let root = dir.path();
-    std::fs::write(
-        root.join("fd.toml"),
-        "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [\"--method\", \"fd\", \"--step\", \"100\"]\n\
-         [axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n",
-    )
-    .expect("write");
-    let o = flapwing(&["sweep", "fd.toml", "--out", "fd"], root);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("point 0001") && err.contains("args: --step 100: twist1.amplitude_deg ± 100"), "{err}");
-    assert!(!root.join("fd").exists(), "nothing written");
 }
 
 #[test]
@@ -411,27 +400,19 @@ fn bad_sweeps_are_refused_before_anything_runs() {
         assert!(!root.join("bad").exists(), "nothing written for {axes}");
     }
     // The command's arguments, values included, are checked by its parser first.
-    std::fs::write(
-        root.join("step.toml"),
-        "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [\"--method\", \"fd\", \"--step\", \"0\"]\n\
-         [axes]\n\"flight.reduced_frequency\" = [0.5]\n",
-    )
-    .expect("write");
-    let o = flapwing(&["sweep", "step.toml", "--out", "step"], root);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--step") && stderr(&o).contains("positive"), "{}", stderr(&o));
-    assert!(!root.join("step").exists(), "nothing written");
+    let gradient = |args: &str| {
+        format!(
+            "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [{args}]\n[axes]\n\"flight.root_pitch_deg\" = [4.0, 6.0]\n"
+        )
+    };
+    let err = refused_sweep(root, "step.toml", &gradient("\"--method\", \"fd\", \"--step\", \"0\""));
+    assert!(err.contains("--step") && err.contains("positive"), "{err}");
     // And the arguments that only go together: a step for an exact method.
-    std::fs::write(
-        root.join("step.toml"),
-        "base = \"paper-k0.75-twist\"\ncommand = \"gradient\"\nargs = [\"--step\", \"1e-4\"]\n\
-         [axes]\n\"flight.reduced_frequency\" = [0.5]\n",
-    )
-    .expect("write");
-    let o = flapwing(&["sweep", "step.toml", "--out", "step"], root);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("step.toml: args: --step 0.0001 applies to --method fd only"), "{}", stderr(&o));
-    assert!(!root.join("step").exists(), "nothing written");
+    let err = refused_sweep(root, "step.toml", &gradient("\"--step\", \"1e-4\""));
+    assert!(err.contains("step.toml: args: --step 0.0001 applies to --method fd only"), "{err}");
+    // A step that takes a point's variable where no case may go, as `gradient` refuses it.
+    let err = refused_sweep(root, "step.toml", &gradient("\"--method\", \"fd\", \"--step\", \"100\""));
+    assert!(err.contains("point 0001") && err.contains("args: --step 100: twist1.amplitude_deg ± 100"), "{err}");
     // A base case changed since: refused before anything is written, so the folder
     // stays as the first sweep left it.
     let base = root.join("base.toml");

@@ -806,7 +806,12 @@ fn an_impossible_result_names_a_flapping_amplitude_of_90_degrees() {
 fn optimize_and_converge_refusals_name_what_is_wrong() {
     let dir = tempfile::tempdir().expect("temp dir");
     let row2 = case("table3-row2.toml");
-    let cases: [(&str, &[&str], &str); 4] = [
+    let cases: [(&str, &[&str], &str); 5] = [
+        (
+            "unknown variable",
+            &["optimize", "table3-row2", "--set", "optimize.variables=[\"twist1.sin_deg\"]"],
+            "--set: optimize.variables: `twist1.sin_deg` is not a design variable",
+        ),
         ("negative level", &["converge", "paper-k0.75", "--levels", "-1,1"], "--levels \"-1,1\": expected positive"),
         (
             "warm start",

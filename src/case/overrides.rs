@@ -17,6 +17,9 @@ pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), 
     let bad = |key: &str, reason: &str| CaseError::invalid("--set", key, reason);
     let (key, raw) = spec.split_once('=').ok_or_else(|| bad(spec, "expected key=value"))?;
     let key = key.trim();
+    if key.is_empty() {
+        return Err(bad(spec, "expected key=value, with a key before the ="));
+    }
     let value = parse_value(raw.trim()).ok_or_else(|| bad(key, &format!("`{raw}` is not a TOML value")))?;
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {

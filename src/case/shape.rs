@@ -107,6 +107,12 @@ fn wrong_type(m: &str) -> Option<(&str, &'static str)> {
         "a boolean" => "true or false",
         _ => return None,
     };
+    // serde's names of TOML's arrays and tables.
+    let got = match got {
+        "sequence" => "an array",
+        "map" => "a table",
+        other => other,
+    };
     Some((got, want))
 }
 
@@ -145,6 +151,12 @@ mod tests {
             error(&["wing.aspect_ratio=\"six\""]).ends_with("wing.aspect_ratio: must be a number, got string \"six\"")
         );
         assert!(error(&["wake.free=1"]).ends_with("wake.free: must be true or false, got integer `1`"));
+        assert!(
+            error(&["mesh.chordwise=[4]"])
+                .ends_with("mesh.chordwise: must be a whole number (0, 1, 2, …), got an array")
+        );
+        assert!(error(&["mesh.chordwise={a=1}"]).ends_with("got a table"));
+        assert_eq!(error(&["=3"]), "--set: =3: expected key=value, with a key before the =");
         let e = Case::from_toml_str("", "empty.toml", &[]).expect_err("refused").to_string();
         assert!(e.starts_with("empty.toml: wing: missing: a case must give it"), "{e}");
         let e = Case::from_toml_str("[wing]\n[flight]\nreduced_frequency = 1\n", "w.toml", &[])

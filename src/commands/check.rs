@@ -27,7 +27,7 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     // The variables `optimize` would free must exist, as `optimize` checks them.
     let design = flapwing::core::sensitivity::design_variables(&p);
     flapwing::core::optimize::known_variables(&case.optimize.variables, &design)
-        .with_context(|| path.display().to_string())?;
+        .with_context(|| super::source_of(path, &set, "optimize.variables"))?;
     let (e, seconds) = within_budget(path, &p, 0, budget)?;
     flapwing::core::solver::Simulation::new(p.clone())
         .advance()

@@ -73,6 +73,10 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
         bail!("--warm-start {}: it has no design variable (no morphing mode has a schedule)", file.display());
     }
     let params = case.resolve()?;
+    // The variables it would free, named by where they were given, before any work.
+    let design = flapwing::core::sensitivity::design_variables(&params);
+    flapwing::core::optimize::known_variables(&case.optimize.variables, &design)
+        .with_context(|| super::source_of(path, &set, "optimize.variables"))?;
     if let (Some(w), Some(file)) = (&warm, &warm_start) {
         // Before any work: a start that shares nothing with the case, named by its file.
         check_warm_start(path, &case, w).with_context(|| format!("--warm-start {}", file.display()))?;

@@ -13,6 +13,7 @@ pub mod edit;
 mod overrides;
 mod resolve;
 pub(crate) mod shape;
+pub use overrides::set_by_overrides;
 pub use shape::cut;
 
 use overrides::{apply_override, syntax_error};
@@ -77,10 +78,8 @@ impl CaseError {
     pub fn blamed_on_overrides(self, overrides: &[String]) -> Self {
         match self {
             Self::Invalid { file, key, reason } => {
-                let set = overrides.iter().filter_map(|o| o.split_once('=')).map(|(k, _)| k.trim()).any(|k| {
-                    key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
-                });
-                Self::Invalid { file: if set { "--set".into() } else { file }, key, reason }
+                let file = if set_by_overrides(overrides, &key) { "--set".into() } else { file };
+                Self::Invalid { file, key, reason }
             }
             other => other,
         }

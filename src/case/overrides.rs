@@ -13,6 +13,16 @@ pub(super) fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> CaseE
 }
 
 /// Apply one `key=value` override (the value parsed as TOML, a bare word as a string).
+/// Whether one of `overrides` (`key=value`) set case key `key`, or a table above it
+/// (`flight` for `flight.reduced_frequency`), or the list it indexes.
+pub fn set_by_overrides(overrides: &[String], key: &str) -> bool {
+    overrides
+        .iter()
+        .filter_map(|o| o.split_once('='))
+        .map(|(k, _)| k.trim())
+        .any(|k| key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('[')))
+}
+
 pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), CaseError> {
     let bad = |key: &str, reason: &str| CaseError::invalid("--set", key, reason);
     let (key, raw) = spec.split_once('=').ok_or_else(|| bad(spec, "expected key=value"))?;

@@ -40,12 +40,7 @@ pub fn open(arg: &Path, set: &[String]) -> Result<(Case, PathBuf)> {
 /// Where the value of case key `key` came from, as an error names it: `--set` if one
 /// of `set` gave it (or a table above it), else the case `path`.
 pub fn source_of(path: &Path, set: &[String], key: &str) -> String {
-    let given = set
-        .iter()
-        .filter_map(|o| o.split_once('='))
-        .map(|(k, _)| k.trim())
-        .any(|k| key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.')));
-    if given { "--set".into() } else { path.display().to_string() }
+    if flapwing::case::set_by_overrides(set, key) { "--set".into() } else { path.display().to_string() }
 }
 
 /// `flapwing cases`: each shipped case's name and title, one a line.

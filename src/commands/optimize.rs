@@ -81,7 +81,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
         // Before any work: a start that shares nothing with the case, named by its file.
         check_warm_start(path, &case, w).with_context(|| format!("--warm-start {}", file.display()))?;
     }
-    let variables = flapwing::core::sensitivity::design_variables(&params).len();
+    let variables = design.len();
     let record = flapwing::core::sensitivity::preferred_method_bytes(&params, variables);
     super::within_budget_with(path, &params, variables, record, budget)?;
     let run = RunDir::new(out.as_deref(), path, "-optimize", force)?;

@@ -138,13 +138,13 @@ pub struct WarmStart {
     case: Case,
 }
 
-/// Row `r`'s warm start, if it has one.
 /// The warning for a warm start at another reduced frequency than its row's case.
 fn other_frequency(w: &WarmStart, case: &Case) -> Option<String> {
     let (k, own) = (w.case.flight.reduced_frequency, case.flight.reduced_frequency);
     (k != own).then(|| format!("the warm start {} is at k = {k}, the row at k = {own}", w.file.display()))
 }
 
+/// Row `r`'s warm start, if it has one.
 fn warm_for(warm: &[WarmStart], r: usize) -> Option<&WarmStart> {
     warm.iter().find(|w| w.row == r)
 }

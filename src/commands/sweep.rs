@@ -105,6 +105,7 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
     let abs = std::path::absolute(dir).with_context(|| format!("{}: cannot resolve", dir.display()))?;
     let (extra, warm) = command_args(&spec, spec_path, &abs, args.budget.allow_large)?;
     let variables = values_of(&extra, "--variable");
+    let warm_given = values_of(&spec.args, "--warm-start").pop().map(|(_, g)| g).unwrap_or_default();
     let warm_case = match &warm {
         Some(bytes) => Some(
             flapwing::case::Case::from_toml_str(&String::from_utf8_lossy(bytes), "--warm-start", &[])
@@ -112,20 +113,21 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
         ),
         None => None,
     };
+    // A central-difference step, checked against every point's design.
+    let fd_step = (spec.command == SweepCommand::Gradient
+        && values_of(&extra, "--method").pop().is_some_and(|(_, m)| m == "fd"))
+    .then(|| values_of(&extra, "--step").pop().and_then(|(_, h)| h.trim().parse::<f64>().ok()))
+    .flatten();
+    let only: Vec<String> = variables.iter().map(|(_, v)| v.clone()).collect();
     let mut seconds = 0.0;
     for p in &points {
         let name = || format!("{file}: point {} ({})", folder(p.index), spec.describe(&p.values));
         let params = p.case.resolve().with_context(name)?;
         if let Some(w) = &warm_case {
-            let given = values_of(&spec.args, "--warm-start").pop().map(|(_, g)| g).unwrap_or_default();
             super::optimize::check_warm_start(Path::new("case.toml"), &p.case, w)
-                .with_context(|| format!("{}: args: --warm-start {given}", name()))?;
+                .with_context(|| format!("{}: args: --warm-start {warm_given}", name()))?;
         }
-        if spec.command == SweepCommand::Gradient
-            && values_of(&extra, "--method").pop().is_some_and(|(_, m)| m == "fd")
-            && let Some(h) = values_of(&extra, "--step").pop().and_then(|(_, h)| h.trim().parse::<f64>().ok())
-        {
-            let only: Vec<String> = variables.iter().map(|(_, v)| v.clone()).collect();
+        if let Some(h) = fd_step {
             super::gradient::check_step_of(&p.case, &only, h).with_context(|| format!("{}: args", name()))?;
         }
         let directions = match spec.command {

@@ -842,8 +842,10 @@ fn optimize_and_converge_refusals_name_what_is_wrong() {
 }
 
 /// An optimization that ends where it started says so: Table 3 row 2 at a root pitch
-/// of 6° stays at the unmorphed wing (its lift constraint active there; at 5° it
-/// climbs to η 0.47), and a user read its "feasible, FtolReached" as an optimum.
+/// of 6° stays at the unmorphed wing, and a user read its "feasible, FtolReached" as
+/// an optimum. It is one, to first order: lift and thrust are both at their baseline
+/// limits there, and η's gradient is a positive combination of theirs (at 5° it
+/// climbs to η 0.47; at 6° other starts find η 0.475).
 #[test]
 fn an_optimum_that_is_its_start_is_warned_of() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -854,6 +856,7 @@ fn an_optimum_that_is_its_start_is_warned_of() {
     let (eta, start) = (s["efficiency"].as_f64().expect("eta"), s["baseline"]["efficiency"].as_f64().expect("start"));
     assert!((eta - start).abs() <= 1e-6 * start, "it moved now ({start} to {eta}): pick a case that stays");
     assert!(err.contains("warning: ") && err.contains("the optimum is the start"), "{err}");
+    assert!(err.contains("a local optimum to first order: lift and thrust are at their limits"), "{err}");
     let warnings = s["warnings"].as_array().expect("warnings");
     assert!(warnings.iter().any(|w| w.as_str().is_some_and(|w| w.contains("the optimum is the start"))), "{s}");
     // Where it climbs, no such warning.

@@ -265,7 +265,7 @@ pub fn optimize_case(
     let check = if interrupted { None } else { problem.check_outcome(&outcome) };
     let mut warnings: Vec<String> = start_warnings
         .iter()
-        .chain(&outcome.warnings(max_iter))
+        .chain(&outcome.warnings(&problem, max_iter))
         .chain(&check)
         .map(|w| said(w, feasible, target))
         .collect();

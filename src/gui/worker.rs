@@ -560,7 +560,7 @@ impl Solver {
             None => optimize_until(&problem, &problem.start(), evaluations, &mut on_eval, &stopped),
         };
         // The same warnings as the command line's (a design is always the result here).
-        for w in outcome.warnings(evaluations) {
+        for w in outcome.warnings(&problem, evaluations) {
             let _ = self.events.send(Event::Notice(format!("optimize: {w}")));
         }
         // And the command line's gradient check (two plain simulations), unless stopped.

@@ -197,18 +197,32 @@ pub enum Warning {
         central: f64,
     },
     /// SLSQP converged at a design whose efficiency is the start's (to 1e-6
-    /// relative): it found no ascent from the start that keeps the constraints. Right for a start at an
-    /// optimum; from the unmorphed wing with its lift constraint active, a sign that
-    /// its first linearization saw none (Table 3 row 2 at a root pitch of 6° stays
-    /// there, at 5° it climbs to η 0.47).
+    /// relative): it found no ascent from the start that keeps the constraints. Where
+    /// the start satisfies the first-order optimality conditions, `held_by` names the
+    /// constraints that hold it: Table 3 row 2 at a root pitch of 6° (lift and thrust
+    /// at their baseline limits, both active at the unmorphed start, and every
+    /// direction of the two sinusoid parts that raises η lowers one of them; at 5° it
+    /// climbs to η 0.47).
     NoProgress {
         /// The start's efficiency.
         start: f64,
         /// The chosen design's.
         chosen: f64,
+        /// Where the start is a first-order optimum ([`Problem::first_order_optimum`]),
+        /// the active constraints that hold it there (empty: η's gradient vanishes).
+        held_by: Option<Vec<String>>,
     },
     /// The gradient check's simulations failed, for this reason.
     GradientCheckFailed(String),
+}
+
+/// `a`, `a and b`, `a, b and c`.
+fn and_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [rest @ .., last] => format!("{} and {last}", rest.join(", ")),
+    }
 }
 
 impl std::fmt::Display for Warning {
@@ -234,12 +248,31 @@ impl std::fmt::Display for Warning {
                  reduced frequency a larger wake.core_radius_chords smooths them; docs/paper-results.md, \
                  \"Gradients at refined resolutions\")"
             ),
-            Warning::NoProgress { start, chosen } => write!(
+            Warning::NoProgress { start, chosen, held_by: None } => write!(
                 f,
                 "the optimum is the start (efficiency {start:.6} there, {chosen:.6} at the optimum): SLSQP found no \
                  better design from it that keeps the constraints; unless the start is known to be an optimum, \
                  other starts may find one (optimize --starts N, or a start off the unmorphed wing)"
             ),
+            Warning::NoProgress { start, held_by: Some(held), .. } if held.is_empty() => write!(
+                f,
+                "the optimum is the start (efficiency {start:.6}): the efficiency's gradient vanishes there; other \
+                 starts may find a better design (optimize --starts N, or a start off the unmorphed wing)"
+            ),
+            Warning::NoProgress { start, held_by: Some(held), .. } => {
+                let (verb, whose, which, of) = match held.len() {
+                    1 => ("is", "its limit", "it", "its"),
+                    _ => ("are", "their limits", "one of them", "theirs"),
+                };
+                write!(
+                    f,
+                    "the optimum is the start (efficiency {start:.6}), a local optimum to first order: {} {verb} at \
+                     {whose} there, and every direction that raises the efficiency takes {which} past its limit (the \
+                     efficiency's gradient is a positive combination of {of}); other starts may find a better \
+                     design (optimize --starts N, or a start off the unmorphed wing)",
+                    and_list(held)
+                )
+            }
             Warning::GradientCheckFailed(why) => write!(f, "the gradient check could not simulate: {why}"),
         }
     }
@@ -335,7 +368,7 @@ impl Outcome {
     /// The warnings about how the run ended (run with at most `max_evals`
     /// evaluations): points that could not be simulated, an early end, the evaluation
     /// limit, no feasible design.
-    pub fn warnings(&self, max_evals: u32) -> Vec<Warning> {
+    pub fn warnings(&self, problem: &Problem, max_evals: u32) -> Vec<Warning> {
         let mut out = Vec::new();
         if let Some((_, why)) = self.failures.first() {
             out.push(Warning::Unsimulatable { count: self.failures.len(), first: why.clone() });
@@ -353,7 +386,7 @@ impl Outcome {
         if let (Status::Converged(_), Some(b), Some(first)) = (&self.status, self.best, self.history.first()) {
             let (start, chosen) = (first.efficiency(), self.history[b].efficiency());
             if self.history.len() > 1 && (chosen - start).abs() <= 1e-6 * start.abs() {
-                out.push(Warning::NoProgress { start, chosen });
+                out.push(Warning::NoProgress { start, chosen, held_by: problem.first_order_optimum(first) });
             }
         }
         out

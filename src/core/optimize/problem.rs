@@ -484,6 +484,106 @@ impl Problem {
     }
 }
 
+/// A constraint counts as active in [`Problem::first_order_optimum`] where its value
+/// (dimensionless, ≤ 0 where it holds) lies above −1e-4: lift and thrust within 1e-4
+/// of their limits, relative; a variable within 1e-4 of its scale from a bound.
+const ACTIVE: f64 = 1e-4;
+/// [`Problem::first_order_optimum`] takes η's gradient for a combination of the active
+/// constraints' where the least-squares residual is at most 1e-3 of it: far above the
+/// direct method's roundoff, far below a direction that raises η by a visible amount.
+const STATIONARY: f64 = 1e-3;
+/// The most active constraints [`Problem::first_order_optimum`] tries the subsets of.
+const MOST_ACTIVE: usize = 12;
+
+impl Problem {
+    /// A name for each of [`Problem::constraints`] at `g`, in its order: "lift",
+    /// "thrust", "deflection KS at step i", "amplitude NAME".
+    fn constraint_names(&self, g: &Gradients) -> Vec<String> {
+        let mut out = Vec::new();
+        for (name, on) in [("lift", self.settings.lift != Limit::None), ("thrust", self.settings.thrust != Limit::None)]
+        {
+            if on {
+                out.push(name.to_string());
+            }
+        }
+        let steps = self.deflection_steps();
+        out.extend(g.ks.iter().filter(|(i, _)| steps.contains(i)).map(|(i, _)| format!("deflection KS at step {i}")));
+        for slot in &self.slots {
+            if let Slot::Harmonic { amplitude, sin: true, .. } = *slot {
+                out.push(format!("amplitude {}", self.design[amplitude].name));
+            }
+        }
+        out
+    }
+
+    /// Whether `e` (an evaluation with gradients) satisfies the first-order optimality
+    /// conditions (Karush–Kuhn–Tucker): η's gradient a combination, with positive
+    /// weights, of the gradients of constraints active at `e` (variables scaled by
+    /// their bounds, as SLSQP sees them), so that to first order every direction that
+    /// raises η takes one of them past its limit. `Some` with those constraints'
+    /// names (empty where η's gradient vanishes); `None` where some direction raises η
+    /// and keeps them all, where `e` has no gradients, or where more than 12
+    /// constraints are active (the subsets are tried one by one).
+    pub fn first_order_optimum(&self, e: &Evaluation) -> Option<Vec<String>> {
+        use faer::Mat;
+        use faer::linalg::solvers::SolveLstsq;
+        let n = self.variables.len();
+        if !e.gradient || e.g.efficiency.gradient.len() != n {
+            return None;
+        }
+        let scale: Vec<f64> = (0..n).map(|k| self.scale(k)).collect();
+        let scaled = |g: &[f64]| -> Vec<f64> { g.iter().zip(&scale).map(|(g, s)| g * s).collect() };
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let objective = scaled(&e.g.efficiency.gradient);
+        let size = norm(&objective);
+        if !size.is_finite() {
+            return None;
+        }
+        if size == 0.0 {
+            return Some(Vec::new());
+        }
+        let mut active: Vec<(String, Vec<f64>)> = Vec::new();
+        for (name, c) in self.constraint_names(&e.g).into_iter().zip(self.constraints(&e.x, &e.g)) {
+            if c.value > -ACTIVE && c.gradient.len() == n {
+                active.push((name, scaled(&c.gradient)));
+            }
+        }
+        for (k, v) in self.variables.iter().enumerate() {
+            for (lower, gap) in [(true, e.x[k] - self.lower[k]), (false, self.upper[k] - e.x[k])] {
+                if gap < ACTIVE * scale[k] {
+                    // x ≥ lower as lower − x ≤ 0 (gradient −1), x ≤ upper as x − upper ≤ 0.
+                    let mut g = vec![0.0; n];
+                    g[k] = if lower { -scale[k] } else { scale[k] };
+                    active.push((format!("{} at its {} bound", v.name, if lower { "lower" } else { "upper" }), g));
+                }
+            }
+        }
+        if active.len() > MOST_ACTIVE {
+            return None;
+        }
+        // The subset whose positive combination comes nearest η's gradient.
+        let mut best: Option<(f64, Vec<usize>)> = None;
+        for mask in 1u32..1 << active.len() {
+            let cols: Vec<usize> = (0..active.len()).filter(|i| mask >> i & 1 == 1).collect();
+            if cols.len() > n {
+                continue;
+            }
+            let a = Mat::from_fn(n, cols.len(), |i, j| active[cols[j]].1[i]);
+            let b = Mat::from_fn(n, 1, |i, _| objective[i]);
+            let weights = a.qr().solve_lstsq(&b);
+            if (0..cols.len()).any(|j| !(weights[(j, 0)] > 0.0 && weights[(j, 0)].is_finite())) {
+                continue;
+            }
+            let residual = &b - &a * &weights;
+            let r = (0..n).map(|i| residual[(i, 0)].powi(2)).sum::<f64>().sqrt();
+            if r <= STATIONARY * size && best.as_ref().is_none_or(|(br, _)| r < *br) {
+                best = Some((r, cols));
+            }
+        }
+        best.map(|(_, cols)| cols.into_iter().map(|i| active[i].0.clone()).collect())
+    }
+}
+
 /// A value for a message: nine decimals at most, trailing zeros dropped (an amplitude
 /// rebuilt from its sine and cosine parts reads 40, not 39.99999999999999).
 fn shown(v: f64) -> String {
@@ -511,18 +611,71 @@ fn physical(params: &Params<f64>, g: &Gradients) -> Result<(), SolveError> {
 #[cfg(test)]
 mod tests {
     use super::Problem;
+    use crate::core::optimize::Evaluation;
+    use crate::core::sensitivity::{Function, Gradients};
+
+    fn table3_row2() -> Problem {
+        let text = crate::cases::shipped("table3-row2").expect("shipped case");
+        let params = crate::case::Case::from_toml_str(text, "table3-row2.toml", &[])
+            .expect("valid")
+            .resolve()
+            .expect("resolves");
+        Problem::new(params).expect("problem")
+    }
+
+    /// The first-order optimality test on made-up gradients at the unmorphed start of
+    /// Table 3 row 2 (two variables, twist1's sine and cosine parts; lift and thrust
+    /// at least the baseline's): which active constraints, if any, make up η's
+    /// gradient with positive weights.
+    #[test]
+    fn a_start_is_a_first_order_optimum_where_etas_gradient_is_in_the_active_cone() {
+        let p = table3_row2();
+        let f = |value: f64, gradient: [f64; 2]| Function { value, gradient: gradient.to_vec() };
+        // `lift_above`: C_L above its baseline limit by this much (0: active).
+        let at = |eta: [f64; 2], dcl: [f64; 2], dct: [f64; 2], lift_above: f64| {
+            let g = Gradients {
+                variables: p.variables.clone(),
+                cl: f(p.baseline.cl + lift_above, dcl),
+                ct: f(p.baseline.ct, dct),
+                cp: f(p.baseline.cp, [0.0, 0.0]),
+                efficiency: f(p.baseline.efficiency, eta),
+                // Far from the deflection limit.
+                ks: p.deflection_steps().into_iter().map(|i| (i, f(-0.5, [0.3, -0.2]))).collect(),
+            };
+            p.first_order_optimum(&Evaluation { x: vec![0.0, 0.0], g, violation: 0.0, gradient: true })
+        };
+        let both = Some(vec!["lift".to_string(), "thrust".to_string()]);
+        // Raising η lowers C_L along (1, 1) and C_T along (1, −1): held by both.
+        assert_eq!(at([1.0, 0.0], [-1.0, -1.0], [-1.0, 1.0], 0.0), both);
+        // With C_L 1 % above its limit, (1, −1) raises η and keeps C_T: no optimum.
+        assert_eq!(at([1.0, 0.0], [-1.0, -1.0], [-1.0, 1.0], 0.014), None);
+        // η's gradient along lift's alone: held by lift (thrust's weight would be 0).
+        assert_eq!(at([2.0, 2.0], [-1.0, -1.0], [-1.0, 1.0], 0.0), Some(vec!["lift".to_string()]));
+        // A negative weight on thrust: (0, 1) raises η, keeps C_L to first order and
+        // raises C_T.
+        assert_eq!(at([1.0, 0.0], [-1.0, -1.0], [1.0, -1.0], 0.0), None);
+        // No gradient at all.
+        assert_eq!(at([0.0, 0.0], [-1.0, -1.0], [1.0, -1.0], 0.0), Some(Vec::new()));
+        // An evaluation without gradients (a line search's trial point) says nothing.
+        let value = |v: f64| Function { value: v, gradient: Vec::new() };
+        let b = &p.baseline;
+        let g = Gradients {
+            variables: p.variables.clone(),
+            cl: value(b.cl),
+            ct: value(b.ct),
+            cp: value(b.cp),
+            efficiency: value(b.efficiency),
+            ks: Vec::new(),
+        };
+        assert_eq!(p.first_order_optimum(&Evaluation { x: vec![0.0, 0.0], g, violation: 0.0, gradient: false }), None);
+    }
 
     /// Which variables the gradient check may step along: a spline knot always; a
     /// sin/cos part where its pair's amplitude stays above twice the floor (1e-6 of the
     /// 45° bound) on the step, whichever part is zero.
     #[test]
     fn smooth_along_skips_only_steps_near_zero_amplitude() {
-        let text = crate::cases::shipped("table3-row2").expect("shipped case");
-        let params = crate::case::Case::from_toml_str(text, "table3-row2.toml", &[])
-            .expect("valid")
-            .resolve()
-            .expect("resolves");
-        let p = Problem::new(params).expect("problem");
+        let p = table3_row2();
         let h = 1e-5;
         // Variables 0 and 1: twist1's sine and cosine parts.
         for (x, smooth) in [

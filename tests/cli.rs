@@ -733,7 +733,7 @@ fn an_impossible_result_names_an_absurd_taper_ratio() {
     let s = json_at(&dir.path().join("t/summary.json"));
     let warnings = s["warnings"].as_array().expect("warnings");
     assert!(!warnings.is_empty(), "no warning for C_L {}", s["CL"]);
-    let named = warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("taper ratio 1.000e2 is outside"));
+    let named = warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("taper ratio 100 is outside"));
     assert!(named, "{warnings:?}");
 }
 

@@ -30,7 +30,7 @@ pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), 
     if key.is_empty() {
         return Err(bad(spec, "expected key=value, with a key before the ="));
     }
-    let value = parse_value(raw.trim()).ok_or_else(|| bad(key, &format!("`{raw}` is not a TOML value")))?;
+    let value = parse_value(raw.trim()).map_err(|why| bad(key, &format!("`{raw}` is not a TOML value ({why})")))?;
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(bad(key, "empty key segment"));
@@ -44,18 +44,48 @@ pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), 
     Ok(())
 }
 
-fn parse_value(raw: &str) -> Option<toml::Value> {
+/// `raw` as a TOML value, else TOML's reason.
+fn parse_value(raw: &str) -> Result<toml::Value, String> {
     let parsed: Result<toml::Table, _> = toml::from_str(&format!("v = {raw}"));
     match parsed {
-        Ok(mut t) => t.remove("v"),
+        Ok(mut t) => t.remove("v").ok_or_else(|| "no value".to_string()),
         // A bare word is a string (`--set loads.power=force`); what starts like a number
         // and is not one TOML can hold (`18446744073709551615`, `1e400`) is an error.
         Err(_)
             if raw.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                 && raw.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') =>
         {
-            Some(toml::Value::String(raw.to_string()))
+            Ok(toml::Value::String(raw.to_string()))
         }
-        Err(_) => None,
+        // TOML's integers are 64-bit; its own words for a longer one are serde's.
+        Err(_)
+            if !raw.trim_start_matches(['+', '-']).is_empty()
+                && raw.trim_start_matches(['+', '-']).chars().all(|c| c.is_ascii_digit() || c == '_') =>
+        {
+            Err(format!("an integer beyond TOML's range, ±{}", i64::MAX))
+        }
+        Err(e) => Err(e.message().trim().replace('\n', " ")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_value;
+
+    /// A value TOML cannot hold says why, in TOML's words or, for an integer past
+    /// 64 bits, in ours (TOML's are serde's "invalid type: integer … as i128").
+    #[test]
+    fn a_value_toml_cannot_hold_says_why() {
+        for (raw, why) in [
+            ("99999999999999999999", "an integer beyond TOML's range, ±9223372036854775807"),
+            ("-99999999999999999999", "an integer beyond TOML's range"),
+            ("1e400", "overflowed"),
+            ("[1,", "unclosed array"),
+        ] {
+            let e = parse_value(raw).expect_err(raw);
+            assert!(e.contains(why), "{raw}: {e}");
+        }
+        assert_eq!(parse_value("force"), Ok(toml::Value::String("force".into())));
+        assert_eq!(parse_value("9223372036854775807"), Ok(toml::Value::Integer(i64::MAX)));
     }
 }

@@ -23,6 +23,28 @@ impl std::fmt::Display for Shown {
     }
 }
 
+/// A size in a message: four significant digits, trailing zeros dropped (`90`,
+/// `0.05236`, `1.5`), with an exponent below 1e-3 and from 1e5 on (`1.000e9`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Digits(pub f64);
+
+impl std::fmt::Display for Digits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if x == 0.0 || !x.is_finite() {
+            return write!(f, "{x}");
+        }
+        if !(1e-3..1e5).contains(&x.abs()) {
+            return write!(f, "{x:.3e}");
+        }
+        // Decimals for four significant digits: 3 at 1.x, 0 from 1000, 5 at 0.00x.
+        let decimals = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.decimals$}");
+        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
+        f.write_str(s)
+    }
+}
+
 /// Mean lift beyond this is beyond a lifting surface in attached flow: thin-airfoil
 /// theory's 2π sin α is at most 2π, and a finite wing makes less.
 pub const LIFT_BOUND: f64 = 2.0 * std::f64::consts::PI;
@@ -125,7 +147,7 @@ fn likely_cause(p: &Params<f64>) -> String {
     let out: Vec<String> = checks
         .iter()
         .filter(|(r, x)| !(r.low..=r.high).contains(x))
-        .map(|(r, x)| format!("{} {x:.3e} is outside the validated {}..{}", r.what, r.low, r.high))
+        .map(|(r, x)| format!("{} {} is outside the validated {}..{}", r.what, Digits(*x), r.low, r.high))
         .collect();
     if out.is_empty() {
         "every size is within the validated range; check the motion and morphing amplitudes".into()
@@ -136,7 +158,27 @@ fn likely_cause(p: &Params<f64>) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::Shown;
+    use super::{Digits, Shown};
+
+    /// Four significant digits, as a person writes them.
+    #[test]
+    fn digits_are_written_as_typed() {
+        for (x, shown) in [
+            (90.0, "90"),
+            (9.0, "9"),
+            (0.05236, "0.05236"),
+            (0.0523599, "0.05236"),
+            (1.5, "1.5"),
+            (100.0, "100"),
+            (12345.6, "12346"),
+            (-45.25, "-45.25"),
+            (1e9, "1.000e9"),
+            (2e-4, "2.000e-4"),
+            (0.0, "0"),
+        ] {
+            assert_eq!(Digits(x).to_string(), shown, "{x}");
+        }
+    }
 
     /// Four decimals as before below 1e5; four significant digits above.
     #[test]

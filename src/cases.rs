@@ -45,6 +45,13 @@ pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseErr
 
 /// [`open`], its errors naming the file.
 fn open_in(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
+    // `NAME` where `NAME.toml` is a file here: that file, as `NAME.toml` would be (a
+    // user's edited copy of a shipped case, which the shipped one silently beat).
+    let with_toml =
+        arg.as_os_str().to_str().filter(|a| !a.ends_with(".toml")).map(|a| PathBuf::from(format!("{a}.toml")));
+    if let Some(file) = with_toml.filter(|f| !arg.exists() && f.is_file()) {
+        return Case::load(&file, overrides).map(|case| (case, file));
+    }
     // A folder of that name (a run written with `--out NAME`) is not a case file.
     let name = arg.to_str().filter(|_| !arg.is_file() && arg.components().count() == 1);
     match name.and_then(|n| shipped(n).map(|text| (n, text))) {
@@ -81,10 +88,37 @@ mod tests {
         );
         assert!(err(&["mesh.chordwsie=4"]).starts_with("--set: mesh.chordwsie: unknown field"));
         assert!(err(&["wing=[3]"]).starts_with("--set: wing: must be a table"));
-        assert!(err(&["morphing.twist1.knots_deg=[0, 100, 0]"]).starts_with("--set: morphing.twist1.knots_deg: "));
+        assert_eq!(
+            err(&["morphing.twist1.knots_deg=[0, -100, 0]"]),
+            "--set: morphing.twist1.knots_deg: must lie within ±90 deg, got a knot of -100.0"
+        );
+        // A key under the one refused came from --set, the rest perhaps from the file.
+        assert!(
+            err(&["morphing.twist3.amplitude_deg=1"])
+                .starts_with("paper-k0.75.toml (shipped) with --set: morphing.twist3: unknown field")
+        );
         // The run's length is refused by the file's key, with both keys named.
         let e = err(&["time.steps_per_period=1000000"]);
         assert!(e.starts_with("paper-k0.75.toml (shipped): time.periods: 1250000 steps (time.periods x"), "{e}");
+    }
+
+    /// `NAME` opens `NAME.toml` where that file exists (before the shipped case of the
+    /// name), and `NAME` itself where it is a file.
+    #[test]
+    fn a_local_copy_of_a_shipped_case_wins() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let copy = dir.path().join("paper-k0.75.toml");
+        let text = shipped("paper-k0.75").expect("shipped").replace("root_pitch_deg = 5.0", "root_pitch_deg = 3.0");
+        assert!(text.contains("root_pitch_deg = 3.0"), "the shipped case has no root pitch of 5");
+        std::fs::write(&copy, text).expect("write");
+        let bare = dir.path().join("paper-k0.75");
+        let (case, path) = open(&bare, &[]).expect("opens");
+        assert_eq!((case.flight.root_pitch_deg, path), (3.0, copy.clone()));
+        let (case, _) = open(&copy, &[]).expect("opens");
+        assert_eq!(case.flight.root_pitch_deg, 3.0);
+        // Elsewhere the name is the shipped case.
+        let (case, path) = open(Path::new("paper-k0.75"), &[]).expect("shipped");
+        assert_eq!((case.flight.root_pitch_deg, path), (5.0, PathBuf::from("paper-k0.75.toml")));
     }
 
     /// Every file in `assets/cases` is shipped, and every shipped case is valid.

@@ -360,7 +360,8 @@ fn study_warm_starts_rows_from_an_earlier_study() {
     let finer = ["--set", "mesh.spanwise=12"];
     let o = flapwing(
         &[
-            &["study", "table3", "--rows", "1,2", "--max-iter", "2", "--warm-start", "coarse", "--out", "fine"],
+            // Given out of order, the rows run in the table's (a user's 2,1 ran row 2 first).
+            &["study", "table3", "--rows", "2,1", "--max-iter", "2", "--warm-start", "coarse", "--out", "fine"],
             &finer[..],
         ]
         .concat(),
@@ -380,7 +381,7 @@ fn study_warm_starts_rows_from_an_earlier_study() {
     let mut r = csv::Reader::from_reader(csv.as_bytes());
     let col = r.headers().expect("header").iter().position(|h| h == "warm_start").expect("warm_start column");
     let starts: Vec<String> = r.records().map(|rec| rec.expect("record")[col].to_string()).collect();
-    assert_eq!(starts, ["".to_string(), file.display().to_string()], "row 1 none, row 2 the file");
+    assert_eq!(starts, ["".to_string(), file.display().to_string()], "row 1 none, row 2 the file, in that order");
     // An optimum of the other table (here k = 0.75 for Table 2's k = 0.1) starts the
     // row with a warning naming both (the row then fails: that twist at k = 0.1 takes
     // in power, a negative mean C_P).
@@ -391,6 +392,19 @@ fn study_warm_starts_rows_from_an_earlier_study() {
         stderr.contains("row 2: warning: the warm start") && stderr.contains("is at k = 0.75, the row at k = 0.1"),
         "{stderr}"
     );
+    // The failed row keeps the warning, its likely cause, in the tables, and its
+    // variables (a user found the column empty and the count 0).
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    let table = std::fs::read_to_string(root.join("t2/table.csv")).expect("table.csv");
+    let mut r = csv::Reader::from_reader(table.as_bytes());
+    let head = r.headers().expect("header").clone();
+    let at = |name: &str| head.iter().position(|h| h == name).unwrap_or_else(|| panic!("no {name} column"));
+    let row = r.records().next().expect("row 2").expect("record");
+    assert!(row[at("error")].len() > 1, "row 2 failed: {table}");
+    assert!(row[at("warnings")].contains("is at k = 0.75, the row at k = 0.1"), "{table}");
+    assert_eq!(&row[at("variables")], "2", "{table}");
+    let md = std::fs::read_to_string(root.join("t2/table.md")).expect("table.md");
+    assert!(md.contains("is at k = 0.75, the row at k = 0.1"), "{md}");
     let o = flapwing(&["study", "table3", "--rows", "1", "--warm-start", "nowhere", "--out", "none"], root);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--warm-start nowhere: does not exist"));
@@ -795,8 +809,58 @@ fn an_impossible_result_names_a_flapping_amplitude_of_90_degrees() {
     let warnings = s["warnings"].as_array().expect("warnings");
     assert!(!warnings.is_empty(), "no warning for C_L {}: pick a case that still fails", s["CL"]);
     let named =
-        warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("flapping amplitude (deg) 9.000e1 is outside"));
+        warnings.iter().filter_map(|w| w.as_str()).all(|w| w.contains("flapping amplitude (deg) 90 is outside"));
     assert!(named, "{warnings:?}");
+}
+
+/// Where the efficiency is not defined (a 3° flap, unmorphed, makes drag: C_T < 0), `gradient`
+/// writes it as null and its one line says `deta n/a`, as `simulate` says `eta n/a`;
+/// it printed a derivative of the undefined ratio.
+#[test]
+fn gradient_says_n_a_for_an_undefined_efficiency() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let o = flapwing(
+        &[
+            "gradient",
+            "paper-k0.75-twist",
+            "--set",
+            "flapping.amplitude_deg=3",
+            "--set",
+            "morphing.twist1.amplitude_deg=0",
+            "--out",
+            "g",
+        ],
+        dir.path(),
+    );
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{err}");
+    let g = json_at(&dir.path().join("g/gradient.json"));
+    assert!(g["functions"]["CT"]["value"].as_f64().expect("C_T") < 0.0, "the case makes thrust now: {g}");
+    assert!(g["functions"]["efficiency"].is_null() && g["no_efficiency"].is_string(), "{g}");
+    assert!(out.contains("deta n/a (per unit)"), "{out}");
+}
+
+/// What `optimize` refuses, `check` refuses too (a user's case was "valid" and its
+/// optimization was not): half a sinusoid freed under sin_cos; a deflection limit
+/// that is not positive (every morphed design infeasible, said only as "no feasible
+/// design").
+#[test]
+fn check_refuses_what_optimize_refuses() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (set, says) in [
+        (
+            "optimize.variables=[\"twist1.amplitude_deg\"]",
+            "--set: optimize.variables: twist1's amplitude and phase are one pair under sinusoids = \"sin_cos\"",
+        ),
+        ("ks.limit_chords=0", "--set: ks.limit_chords: must be positive, got 0.0"),
+        ("ks.limit_chords=-1", "--set: ks.limit_chords: must be positive, got -1.0"),
+    ] {
+        let o = flapwing(&["check", "paper-k0.75-twist", "--set", set], dir.path());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{set}: {err}");
+        assert!(err.contains(says) && err.trim().lines().count() == 1, "{set}: {err}");
+        assert!(o.stdout.is_empty(), "{set}: no \"valid\"");
+    }
 }
 
 /// Refusals a user's try found unclear: a negative level read as a flag, a warm
@@ -816,7 +880,8 @@ fn optimize_and_converge_refusals_name_what_is_wrong() {
         (
             "warm start",
             &["optimize", "table3-row3", "--warm-start", &row2],
-            "table3-row2.toml: it shares no design variable with the case",
+            "table3-row2.toml: it shares no design variable with the case (it has twist1.amplitude_deg, \
+             twist1.phase_deg; the case has bend1.amplitude_chords, bend1.phase_deg)",
         ),
         (
             "nan limit",

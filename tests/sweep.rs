@@ -340,6 +340,21 @@ fn a_warm_start_that_fits_no_point_is_refused_up_front() {
     );
 }
 
+/// A point whose `optimize.variables` frees half a sinusoid (as `optimize` refuses
+/// it) is refused before anything runs: a user's sweep ran both points to that
+/// failure and drew empty figures.
+#[test]
+fn a_point_freeing_half_a_sinusoid_is_refused_up_front() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let err = refused_sweep(
+        dir.path(),
+        "half.toml",
+        "base = \"paper-k0.75-twist\"\ncommand = \"optimize\"\n[axes]\n\"optimize.variables\" = \
+         [[\"twist1.amplitude_deg\", \"twist1.phase_deg\"], [\"twist1.amplitude_deg\"]]\n",
+    );
+    assert!(err.contains("point 0002") && err.contains("amplitude and phase are one pair"), "{err}");
+}
+
 #[test]
 fn a_failing_point_is_recorded_and_the_others_run() {
     let dir = tempfile::tempdir().expect("temp dir");

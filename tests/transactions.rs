@@ -183,6 +183,8 @@ fn an_interrupted_simulation_leaves_nothing() {
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
     assert_eq!(entries(&dir.path().join("runs")), Vec::<String>::new(), "no folder, no private folder");
+    // Not even the `runs/` the run created (the docs say "writing nothing").
+    assert!(!dir.path().join("runs").exists(), "runs/ left behind");
 }
 
 #[test]
@@ -212,25 +214,29 @@ fn an_interrupted_optimization_keeps_its_best_design() {
 #[test]
 fn an_interrupted_study_keeps_its_rows_and_marks_the_interrupted_one() {
     let dir = tempfile::tempdir().expect("temp dir");
-    // Row 1 is one simulation (a fraction of a second); row 6's optimization (28
-    // variables, 0.4 s a design point here) takes minutes, so the signal comes during
-    // it, after its first design points however loaded the machine.
-    let child = command(&["study", "table3", "--rows", "1,6,2", "--out", "st"], dir.path()).spawn().expect("spawn");
+    // Row 1 is one simulation (a fraction of a second); row 5's optimization (14
+    // variables) on 20 spanwise panels takes 10 s on a quiet 2-core machine, so the
+    // signal comes during it, after its first design points (a few tenths of a second
+    // each). The rows run in the table's order, so the one interrupted is not the last.
+    let child =
+        command(&["study", "table3", "--rows", "1,5,6", "--set", "mesh.spanwise=20", "--out", "st"], dir.path())
+            .spawn()
+            .expect("spawn");
     std::thread::sleep(Duration::from_secs(4));
     signal(&child, "-INT");
     let o = wait(child, Duration::from_secs(300));
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let st = dir.path().join("st");
     let md = std::fs::read_to_string(st.join("table.md")).expect("table.md");
-    assert!(md.contains("Row 6 was interrupted"), "{md}");
-    assert_eq!(json(&st.join("row6/summary.json"))["status"], "interrupted");
+    assert!(md.contains("Row 5 was interrupted"), "{md}");
+    assert_eq!(json(&st.join("row5/summary.json"))["status"], "interrupted");
     let mut csv = csv::Reader::from_path(st.join("table.csv")).expect("table.csv");
     let status = csv.headers().expect("header").iter().position(|h| h == "status").expect("a status column");
     let rows: Vec<(String, String)> =
         csv.records().map(|r| r.expect("record")).map(|r| (r[0].to_string(), r[status].to_string())).collect();
-    assert_eq!(rows, [("1".into(), "done".into()), ("6".into(), "interrupted".into())]);
-    assert!(!st.join("row2").exists(), "no row after the interrupted one runs");
-    assert_eq!(entries(&st), [".flapwing-files", "row6", "table.csv", "table.md"]);
+    assert_eq!(rows, [("1".into(), "done".into()), ("5".into(), "interrupted".into())]);
+    assert!(!st.join("row6").exists(), "no row after the interrupted one runs");
+    assert_eq!(entries(&st), [".flapwing-files", "row5", "table.csv", "table.md"]);
 }
 
 #[test]

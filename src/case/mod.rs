@@ -16,7 +16,7 @@ pub(crate) mod shape;
 pub use overrides::set_by_overrides;
 pub use shape::cut;
 
-use overrides::{apply_override, syntax_error};
+use overrides::{apply_override, overrides_under, syntax_error};
 
 use crate::core::params::{FlapAxis, ForceModel, LastRing, Params, PowerModel, Spacing};
 use serde::{Deserialize, Serialize};
@@ -78,7 +78,15 @@ impl CaseError {
     pub fn blamed_on_overrides(self, overrides: &[String]) -> Self {
         match self {
             Self::Invalid { file, key, reason } => {
-                let file = if set_by_overrides(overrides, &key) { "--set".into() } else { file };
+                let file = if set_by_overrides(overrides, &key) {
+                    "--set".into()
+                } else if overrides_under(overrides, &key) {
+                    // A key under the one refused came from --set (a new mode's amplitude,
+                    // a mode's knots), the rest of it perhaps from the file.
+                    format!("{file} with --set")
+                } else {
+                    file
+                };
                 Self::Invalid { file, key, reason }
             }
             other => other,
@@ -392,6 +400,13 @@ pub enum Sinusoids {
     SinCos,
     /// The amplitude and the phase.
     AmplitudePhase,
+}
+
+impl OptimizeCase {
+    /// Whether sinusoids are optimized as sine and cosine parts (`sinusoids = "sin_cos"`).
+    pub fn sin_cos(&self) -> bool {
+        self.sinusoids == Sinusoids::SinCos
+    }
 }
 
 impl Default for OptimizeCase {

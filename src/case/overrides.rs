@@ -23,6 +23,16 @@ pub fn set_by_overrides(overrides: &[String], key: &str) -> bool {
         .any(|k| key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('[')))
 }
 
+/// Whether one of `overrides` set a key under case key `key` (`morphing.twist3.amplitude_deg`
+/// under `morphing.twist3`).
+pub(super) fn overrides_under(overrides: &[String], key: &str) -> bool {
+    overrides
+        .iter()
+        .filter_map(|o| o.split_once('='))
+        .map(|(k, _)| k.trim())
+        .any(|k| k.strip_prefix(key).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('[')))
+}
+
 pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), CaseError> {
     let bad = |key: &str, reason: &str| CaseError::invalid("--set", key, reason);
     let (key, raw) = spec.split_once('=').ok_or_else(|| bad(spec, "expected key=value"))?;

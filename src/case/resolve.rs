@@ -1,7 +1,7 @@
 //! Validating a case and resolving it into [`Params`] (SI units, radians) and the
 //! optimizer's [`Settings`]: every refused value named by its dotted key.
 
-use super::{BendCase, CamberCode, Case, CaseError, LimitCase, Sinusoids, TwistCase};
+use super::{BendCase, CamberCode, Case, CaseError, LimitCase, TwistCase};
 use crate::core::biot_savart::FarField;
 use crate::core::optimize::{Limit, Settings};
 use crate::core::params::{
@@ -39,7 +39,7 @@ impl Case {
         if let Some((i, name)) = o.variables.iter().enumerate().find(|(i, n)| o.variables[..*i].contains(n)) {
             return Err(v.err(&format!("optimize.variables[{i}]"), &format!("`{name}` is named twice")));
         }
-        let sin_cos = o.sinusoids == Sinusoids::SinCos;
+        let sin_cos = o.sin_cos();
         v.fraction("optimize.ftol_rel", o.ftol_rel, "a relative tolerance")?;
         v.fraction("optimize.xtol_rel", o.xtol_rel, "a relative tolerance")?;
         Ok(Settings {
@@ -68,7 +68,7 @@ impl Case {
         let wk = &self.wake;
         v.positive("wake.core_radius_chords", wk.core_radius_chords)?;
         v.positive("ks.rho_per_chord", self.ks.rho_per_chord)?;
-        v.finite("ks.limit_chords", self.ks.limit_chords)?;
+        v.positive("ks.limit_chords", self.ks.limit_chords)?;
         v.fraction("biot_savart.theta", self.biot_savart.theta, "the tree's opening ratio")?;
         let morphing = self.morphing(&v, c, span)?;
         Ok(Params {
@@ -183,13 +183,16 @@ impl Case {
             let schedule =
                 schedule(v, &key, t.amplitude_deg, t.phase_deg, t.knots_deg.as_deref(), "_deg", 1f64.to_radians())?;
             // As the optimizer's twist bounds: beyond 90° a section turns backwards.
+            // The value with the largest magnitude, as given.
             let peak = match (t.amplitude_deg, t.knots_deg.as_deref()) {
-                (Some(a), _) => Some(("amplitude_deg", a.abs())),
-                (None, Some(k)) => Some(("knots_deg", k.iter().fold(0.0f64, |m, x| m.max(x.abs())))),
+                (Some(a), _) => Some(("amplitude_deg", a, "")),
+                (None, Some(k)) => {
+                    k.iter().copied().max_by(|a, b| a.abs().total_cmp(&b.abs())).map(|x| ("knots_deg", x, "a knot of "))
+                }
                 (None, None) => None,
             };
-            if let Some((field, x)) = peak.filter(|(_, x)| *x > 90.0) {
-                return Err(v.err(&format!("{key}.{field}"), &format!("must lie within ±90 deg, got {x:?} at most")));
+            if let Some((field, x, what)) = peak.filter(|(_, x, _)| x.abs() > 90.0) {
+                return Err(v.err(&format!("{key}.{field}"), &format!("must lie within ±90 deg, got {what}{x:?}")));
             }
             Ok(MorphMode { shape: shape(v, &key, t.shape.as_ref(), default)?, schedule })
         };

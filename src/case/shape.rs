@@ -102,7 +102,7 @@ fn wrong_type(m: &str) -> Option<(&str, &'static str)> {
     let rest = m.strip_prefix("invalid type: ").or_else(|| m.strip_prefix("invalid value: "))?;
     let (got, expected) = rest.rsplit_once(", expected ")?;
     let want = match expected {
-        "usize" | "u64" | "u32" | "u16" | "u8" => "a whole number (0, 1, 2, …)",
+        "usize" | "u64" | "u32" | "u16" | "u8" => "a whole number",
         "f64" | "f32" => "a number",
         "a boolean" => "true or false",
         _ => return None,
@@ -140,21 +140,13 @@ mod tests {
     /// as the key (its path is the root, ".").
     #[test]
     fn wrong_types_and_missing_sections_are_said_in_words() {
-        assert_eq!(
-            error(&["mesh.chordwise=-3"]),
-            "t.toml: mesh.chordwise: must be a whole number (0, 1, 2, …), got integer `-3`"
-        );
-        assert!(
-            error(&["mesh.chordwise=6.5"]).ends_with("must be a whole number (0, 1, 2, …), got floating point `6.5`")
-        );
+        assert_eq!(error(&["mesh.chordwise=-3"]), "t.toml: mesh.chordwise: must be a whole number, got integer `-3`");
+        assert!(error(&["mesh.chordwise=6.5"]).ends_with("must be a whole number, got floating point `6.5`"));
         assert!(
             error(&["wing.aspect_ratio=\"six\""]).ends_with("wing.aspect_ratio: must be a number, got string \"six\"")
         );
         assert!(error(&["wake.free=1"]).ends_with("wake.free: must be true or false, got integer `1`"));
-        assert!(
-            error(&["mesh.chordwise=[4]"])
-                .ends_with("mesh.chordwise: must be a whole number (0, 1, 2, …), got an array")
-        );
+        assert!(error(&["mesh.chordwise=[4]"]).ends_with("mesh.chordwise: must be a whole number, got an array"));
         assert!(error(&["mesh.chordwise={a=1}"]).ends_with("got a table"));
         assert_eq!(error(&["=3"]), "--set: =3: expected key=value, with a key before the =");
         let e = Case::from_toml_str("", "empty.toml", &[]).expect_err("refused").to_string();

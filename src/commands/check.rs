@@ -24,9 +24,9 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
     let (case, path) = open(&case, &set)?;
     let path = path.as_path();
     let p = case.resolve()?;
-    // The variables `optimize` would free must exist, as `optimize` checks them.
+    // The variables `optimize` would free must exist and pair, as `optimize` checks them.
     let design = flapwing::core::sensitivity::design_variables(&p);
-    flapwing::core::optimize::known_variables(&case.optimize.variables, &design)
+    flapwing::core::optimize::check_free(&case.optimize.variables, &design, case.optimize.sin_cos())
         .with_context(|| super::source_of(path, &set, "optimize.variables"))?;
     let (e, seconds) = within_budget(path, &p, 0, budget)?;
     flapwing::core::solver::Simulation::new(p.clone())

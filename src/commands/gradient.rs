@@ -226,15 +226,20 @@ pub fn run(Args { case, set, method, step, modal, variables: only, out, force, b
     for w in &verdict.warnings {
         tell!("warning: {}: {w}", path.display());
     }
+    // As simulate says `eta n/a` where the efficiency is not defined (no thrust or no
+    // power), so its derivative.
+    let deta = match verdict.efficiency {
+        Some(_) => format!("{:.4e}", g.efficiency.gradient[0]),
+        None => "n/a".to_string(),
+    };
     say!(
-        "{}: {} of {} design variables, along {}: dCL {:.4e}, dCT {:.4e}, deta {:.4e} (per unit), {:.2} s -> {}",
+        "{}: {} of {} design variables, along {}: dCL {:.4e}, dCT {:.4e}, deta {deta} (per unit), {:.2} s -> {}",
         path.display(),
         g.variables.len(),
         total,
         g.variables[0].name,
         g.cl.gradient[0],
         g.ct.gradient[0],
-        g.efficiency.gradient[0],
         seconds,
         file.display()
     )?;

@@ -75,7 +75,7 @@ pub fn run(Args { case, set, warm_start, max_iter, starts, seed, out, force, bud
     let params = case.resolve()?;
     // The variables it would free, named by where they were given, before any work.
     let design = flapwing::core::sensitivity::design_variables(&params);
-    flapwing::core::optimize::known_variables(&case.optimize.variables, &design)
+    flapwing::core::optimize::check_free(&case.optimize.variables, &design, case.optimize.sin_cos())
         .with_context(|| super::source_of(path, &set, "optimize.variables"))?;
     if let (Some(w), Some(file)) = (&warm, &warm_start) {
         // Before any work: a start that shares nothing with the case, named by its file.
@@ -379,7 +379,12 @@ fn starting_point(problem: &Problem, warm: Option<&Case>, settings: Settings) ->
             }
         }
         if shared == 0 {
-            let names = |p: &Problem| p.variables.iter().map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ");
+            // In the case files' names (`twist1.amplitude_deg`), not the optimizer's
+            // sine and cosine parts, which neither file holds.
+            let names = |p: &Problem| {
+                let free = |name: &String| p.settings.free.as_ref().is_none_or(|f| f.contains(name));
+                p.design.iter().filter(|v| free(&v.name)).map(|v| v.name.as_str()).collect::<Vec<_>>().join(", ")
+            };
             bail!(
                 "it shares no design variable with the case (it has {}; the case has {})",
                 names(&start),

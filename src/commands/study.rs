@@ -64,6 +64,10 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
             k + 1
         );
     }
+    // In the table's order whatever the order given: each row carries the optima of
+    // the rows before it.
+    let mut rows = rows;
+    rows.sort_unstable();
     let warm = match &warm_start {
         Some(from) => warm_starts(from, t, &rows)?,
         None => Vec::new(),
@@ -90,7 +94,7 @@ pub fn run(Args { table, max_iter, rows, set, warm_start, out, force, budget }: 
         let params = case.resolve()?;
         let variables = flapwing::core::sensitivity::design_variables(&params);
         if r != 1 {
-            flapwing::core::optimize::known_variables(&case.optimize.variables, &variables)
+            flapwing::core::optimize::check_free(&case.optimize.variables, &variables, case.optimize.sin_cos())
                 .with_context(|| format!("{} (row {r})", path.display()))?;
         }
         let directions = if r == 1 { 0 } else { variables.len() };
@@ -283,14 +287,23 @@ pub fn study(
         let row = format!("row{r}");
         let row_dir = dir.join(&row);
         let started = Instant::now();
+        if r != 1 {
+            for o in &optima {
+                carry_schedules(o, &mut case);
+            }
+        }
+        // What a failed row keeps: its variables and the warm start's frequency warning.
+        let warned = if r == 1 { None } else { warm_for(warm, r).and_then(|w| other_frequency(w, &case)) };
+        let variables = if r == 1 {
+            0
+        } else {
+            case.resolve().map_or(0, |p| flapwing::core::sensitivity::design_variables(&p).len())
+        };
         let result = if super::test_fault(&row) {
             Err(anyhow::anyhow!("{}: failed on purpose (FLAPWING_TEST_FAULT={row})", target.join(&row).display()))
         } else if r == 1 {
             simulated_row(r, &title, paper[0], &path, &case, started)
         } else {
-            for o in &optima {
-                carry_schedules(o, &mut case);
-            }
             let warm = warm_for(warm, r);
             match warm {
                 Some(w) => tell!("{} from {}: {}", path.display(), w.file.display(), title),
@@ -314,7 +327,7 @@ pub fn study(
                         }
                         optima.push(o.optimum.clone());
                         let mut row = optimized_row(r, &title, paper[r - 1], &o);
-                        row.warnings.splice(0..0, warm.and_then(|w| other_frequency(w, &case)));
+                        row.warnings.splice(0..0, warned.clone());
                         row
                     })
                 })
@@ -328,7 +341,11 @@ pub fn study(
         // (from the optima there are); the study then ends with an error naming it.
         let row = result.unwrap_or_else(|e| {
             tell!("row {r}: error: {e:#}");
-            failed_row(r, title, paper[r - 1], started, &e)
+            StudyRow {
+                variables,
+                warnings: warned.into_iter().collect(),
+                ..failed_row(r, title, paper[r - 1], started, &e)
+            }
         });
         if row.error.is_none() {
             tell!(

@@ -141,6 +141,10 @@ fn sweep(spec_path: &Path, dir: &Path, args: &Args) -> Result<()> {
                         spec.command.name()
                     );
                 }
+                if spec.command == SweepCommand::Optimize {
+                    flapwing::core::optimize::check_free(&p.case.optimize.variables, &all, p.case.optimize.sin_cos())
+                        .with_context(name)?;
+                }
                 if let Some((_, bad)) = variables.iter().find(|(_, v)| !all.iter().any(|d| d.name == *v)) {
                     let names: Vec<&str> = all.iter().map(|d| d.name.as_str()).collect();
                     let bad = flapwing::case::cut(bad, 60);

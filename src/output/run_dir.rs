@@ -28,6 +28,10 @@ static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 /// removed on an interrupt as their private folders are.
 static CLAIMED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
+/// Folders above runs not yet committed that those runs created (`runs/` on a first
+/// run), removed on an interrupt while empty.
+static MADE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
 /// Unique suffixes within this process (the process id makes them unique across).
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
@@ -84,6 +88,9 @@ pub struct RunDir {
     force: bool,
     /// `target` is an empty folder this run created to claim the name.
     claimed: bool,
+    /// The folder above `target`, where this run created it (`runs/` on a first
+    /// run): removed again, if still empty, when the run ends without a commit.
+    made_parent: Option<PathBuf>,
     committed: bool,
 }
 
@@ -124,22 +131,30 @@ impl RunDir {
             Err(_) if target.exists() && !target.is_dir() => return Err(RunDirError::NotAFolder(target.into())),
             Err(e) => return Err(io("read", target)(e)),
         }
+        let parent = parent_of(target);
+        let made_parent = (!parent.exists()).then_some(parent);
         let tmp = private_beside(target)?;
-        Ok(Self { target: target.into(), tmp, force, claimed: false, committed: false })
+        note_made(&made_parent);
+        Ok(Self { target: target.into(), tmp, force, claimed: false, made_parent, committed: false })
     }
 
     /// A run into the first `base/<case stem><suffix>-NNN` (NNN from 001) that this
     /// call creates: the name is claimed at once, so parallel runs get different ones.
     pub fn fresh(base: &Path, case: &Path, suffix: &str) -> Result<Self, RunDirError> {
         let stem = case.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        let made_parent = (!base.exists()).then(|| base.to_path_buf());
         let target = claim(base, &format!("{stem}{suffix}"))?;
         match private_beside(&target) {
             Ok(tmp) => {
                 CLAIMED.lock().unwrap_or_else(|e| e.into_inner()).push(target.clone());
-                Ok(Self { target, tmp, force: false, claimed: true, committed: false })
+                note_made(&made_parent);
+                Ok(Self { target, tmp, force: false, claimed: true, made_parent, committed: false })
             }
             Err(e) => {
                 let _ = std::fs::remove_dir(&target);
+                if let Some(p) = &made_parent {
+                    let _ = std::fs::remove_dir(p);
+                }
                 Err(e)
             }
         }
@@ -249,7 +264,12 @@ impl Drop for RunDir {
                 unclaim(&self.target);
             }
             unregister(&self.tmp);
+            // Only if empty: another run may have written into it since.
+            if let Some(p) = &self.made_parent {
+                let _ = std::fs::remove_dir(p);
+            }
         }
+        forget_made(&self.made_parent);
     }
 }
 
@@ -467,7 +487,27 @@ pub fn abandon_all() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
     for claimed in CLAIMED.lock().unwrap_or_else(|e| e.into_inner()).drain(..) {
         let _ = std::fs::remove_dir(&claimed);
     }
+    for made in MADE.lock().unwrap_or_else(|e| e.into_inner()).drain(..) {
+        let _ = std::fs::remove_dir(&made);
+    }
     live
+}
+
+/// Note `made` (a folder a run created above its own) for [`abandon_all`].
+fn note_made(made: &Option<PathBuf>) {
+    if let Some(p) = made {
+        MADE.lock().unwrap_or_else(|e| e.into_inner()).push(p.clone());
+    }
+}
+
+/// Forget one note of `made` (the run committed or ended).
+fn forget_made(made: &Option<PathBuf>) {
+    if let Some(p) = made {
+        let mut m = MADE.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = m.iter().position(|x| x == p) {
+            m.swap_remove(i);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -492,6 +532,25 @@ mod tests {
         let done = run.commit().expect("commit");
         assert_eq!(files(&done), [FILES, "a.txt"]);
         assert_eq!(files(root.path()), ["out"], "no private folder left beside it");
+    }
+
+    /// A run that ends without a commit removes the folder above it where it made
+    /// that folder (a first run's `runs/`), and keeps one that was there.
+    #[test]
+    fn an_abandoned_run_removes_the_folder_it_made_above_it() {
+        let root = tempfile::tempdir().expect("tempdir");
+        let base = root.path().join("runs");
+        drop(RunDir::fresh(&base, Path::new("c.toml"), "").expect("prepare"));
+        assert!(!base.exists(), "runs/ made by the run is gone");
+        drop(RunDir::at(&root.path().join("new/out"), false).expect("prepare"));
+        assert!(!root.path().join("new").exists(), "new/ made by the run is gone");
+        std::fs::create_dir(&base).expect("mkdir");
+        drop(RunDir::fresh(&base, Path::new("c.toml"), "").expect("prepare"));
+        assert!(base.is_dir() && files(&base).is_empty(), "the user's runs/ is kept");
+        let run = RunDir::fresh(&root.path().join("kept"), Path::new("c.toml"), "").expect("prepare");
+        run.write("a.txt", b"a").expect("write");
+        run.commit().expect("commit");
+        assert_eq!(files(&root.path().join("kept")), ["c-001"], "a committed run keeps its folder");
     }
 
     #[test]

@@ -20,7 +20,7 @@ mod driver;
 mod problem;
 
 pub use driver::{optimize_iterations, optimize_with};
-pub use problem::{FTOL_REL, Limit, Problem, Settings, TABLE1_BOUNDS, XTOL_REL, known_variables};
+pub use problem::{FTOL_REL, Limit, Problem, Settings, TABLE1_BOUNDS, XTOL_REL, check_free, known_variables};
 
 use super::sensitivity::Gradients;
 use super::solver::SolveError;
@@ -382,11 +382,22 @@ impl Outcome {
         if self.best.is_none() {
             out.push(Warning::Infeasible);
         }
-        // Only where SLSQP says it converged: a limit or an early end is warned of above.
-        if let (Status::Converged(_), Some(b), Some(first)) = (&self.status, self.best, self.history.first()) {
+        // Where SLSQP says it converged; after an early end (a warm start from an
+        // optimum ends `RoundoffLimited`, its line search finding nothing better) only
+        // where the start is a first-order optimum. A limit is warned of above.
+        if let (Some(b), Some(first)) = (self.best, self.history.first()) {
             let (start, chosen) = (first.efficiency(), self.history[b].efficiency());
-            if self.history.len() > 1 && (chosen - start).abs() <= 1e-6 * start.abs() {
-                out.push(Warning::NoProgress { start, chosen, held_by: problem.first_order_optimum(first) });
+            if (chosen - start).abs() <= 1e-6 * start.abs() {
+                let held_by = problem.first_order_optimum(first);
+                match self.status {
+                    Status::Converged(_) if self.history.len() > 1 => {
+                        out.push(Warning::NoProgress { start, chosen, held_by })
+                    }
+                    Status::EndedEarly(_) if held_by.is_some() => {
+                        out.push(Warning::NoProgress { start, chosen, held_by })
+                    }
+                    _ => {}
+                }
             }
         }
         out

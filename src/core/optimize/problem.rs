@@ -157,6 +157,28 @@ pub fn known_variables(free: &[String], design: &[DesignVariable]) -> Result<(),
     }
 }
 
+/// The checks [`Problem::with_settings`] makes of `free` (`optimize.variables`; empty:
+/// every variable) before it simulates anything: every name one of `design`'s
+/// ([`known_variables`]) and, under `sin_cos`, a sinusoid's amplitude and phase freed
+/// together. For `check` and the commands that refuse a case before any work.
+pub fn check_free(free: &[String], design: &[DesignVariable], sin_cos: bool) -> Result<(), OptimizeError> {
+    known_variables(free, design)?;
+    if free.is_empty() || !sin_cos {
+        return Ok(());
+    }
+    let is_free = |v: &DesignVariable| free.contains(&v.name);
+    for (j, v) in design.iter().enumerate() {
+        // A pair is an amplitude and the phase after it.
+        if v.coefficient == Coefficient::Amplitude
+            && let Some(phase) = design.get(j + 1).filter(|p| p.coefficient == Coefficient::Phase)
+            && is_free(v) != is_free(phase)
+        {
+            return Err(OptimizeError::HalfPair { mode: v.mode.name().to_string() });
+        }
+    }
+    Ok(())
+}
+
 impl Problem {
     /// Set up from a case with the paper's problem ([`Settings::default`]).
     pub fn new(params: Params<f64>) -> Result<Self, OptimizeError> {
@@ -175,7 +197,7 @@ impl Problem {
             return Err(OptimizeError::NoVariables);
         }
         if let Some(free) = &settings.free {
-            known_variables(free, &design)?;
+            check_free(free, &design, settings.sin_cos)?;
             if free.is_empty() {
                 return Err(OptimizeError::NoVariables);
             }
@@ -489,9 +511,11 @@ impl Problem {
 /// of their limits, relative; a variable within 1e-4 of its scale from a bound.
 const ACTIVE: f64 = 1e-4;
 /// [`Problem::first_order_optimum`] takes η's gradient for a combination of the active
-/// constraints' where the least-squares residual is at most 1e-3 of it: far above the
-/// direct method's roundoff, far below a direction that raises η by a visible amount.
-const STATIONARY: f64 = 1e-3;
+/// constraints' where the least-squares residual is at most 1e-2 of it: SLSQP's own
+/// optima, within its tolerances, leave a few parts in 1e3 (Table 3 row 4's, warm
+/// started: 3.5e-3), and a direction the residual leaves raises η by at most 1 % of
+/// what the gradient's full length would.
+const STATIONARY: f64 = 1e-2;
 /// The most active constraints [`Problem::first_order_optimum`] tries the subsets of.
 const MOST_ACTIVE: usize = 12;
 

@@ -398,6 +398,16 @@ fn render_inset_draws_the_loads_card_and_leaves_the_rest() {
             .count();
         assert!(n > 20, "colour {c:?}: {n} pixels");
     }
+    // The means above the plot fit the card: no dark text pixel in its outer three
+    // columns along the caption's band (a user's 640-pixel frame cut "cycle means …
+    // η 0.2657" at both ends).
+    let dark = |x: u32, y: u32| inset.get_pixel(x, y).0[..3].iter().all(|&c| c < 120);
+    let edges = (10..13).chain(x1 - 3..x1);
+    let cut: Vec<(u32, u32)> =
+        edges.flat_map(|x| (y0..y0 + 22).map(move |y| (x, y))).filter(|&(x, y)| dark(x, y)).collect();
+    assert!(cut.is_empty(), "caption text at the card's edge: {cut:?}");
+    let text = (20..x1 - 10).flat_map(|x| (y0..y0 + 22).map(move |y| (x, y))).filter(|&(x, y)| dark(x, y)).count();
+    assert!(text > 50, "no caption drawn ({text} dark pixels)");
 }
 
 /// Whether every wing node of `frame` projects inside the picture of `camera`.

@@ -197,8 +197,21 @@ pub fn frame_inset(img: &mut image::RgbaImage, inset: &Inset, t_now: f64) -> Res
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
         let (lo, hi) = if lo < hi { (lo, hi) } else { (-1.0, 1.0) };
         let pad = 0.1 * (hi - lo);
+        // The caption in the largest size from 13 px down to 9 that fits the card (a
+        // 640-pixel frame's card is 217 wide), else without its "cycle means" prefix.
+        let fits = |text: &str, size: u32| {
+            root.estimate_text_size(text, &TextStyle::from(("sans-serif", size).into_font()))
+                .is_ok_and(|(tw, _)| tw + 12 <= iw)
+        };
+        let short = inset.means.trim_start_matches("cycle means").trim_start();
+        let (caption, size) = (9..=13)
+            .rev()
+            .map(|s| (inset.means.as_str(), s))
+            .chain((9..=13).rev().map(|s| (short, s)))
+            .find(|(t, s)| fits(t, *s))
+            .unwrap_or((short, 9));
         let mut chart = ChartBuilder::on(&root)
-            .caption(&inset.means, ("sans-serif", 13))
+            .caption(caption, ("sans-serif", size))
             .margin(6)
             .x_label_area_size(22)
             .y_label_area_size(36)

@@ -87,7 +87,10 @@ fn bad_input_gives_one_clear_line() {
     let broken = dir.path().join("broken.toml");
     std::fs::write(&broken, "[wing\naspect_ratio = 6\n").expect("write");
     let paper = case("paper-k0.1.toml");
-    let cases: [(&str, &[&str], &str); 12] = [
+    let long = "y".repeat(3000);
+    let cases: [(&str, &[&str], &str); 13] = [
+        // A 3000-character name cut in the message (it printed a 3120-byte line).
+        ("long name", &["simulate", &long], "… (3000 characters): cannot read"),
         ("missing file", &["simulate", "no-such-case.toml"], "no-such-case.toml"),
         // Arguments that would be ignored where they were given.
         ("step without fd", &["gradient", &paper, "--step", "1e-4"], "--step 0.0001 applies to --method fd only"),
@@ -109,6 +112,7 @@ fn bad_input_gives_one_clear_line() {
     for (what, args, culprit) in cases {
         let (err, out) = refused_in_one_line(dir.path(), what, args);
         assert!(err.contains(culprit), "{what}: names {culprit}: {err}");
+        assert!(err.len() < 600, "{what}: {} bytes", err.len());
         assert!(!err.contains("panicked"), "{what}: {err}");
         assert!(!out.join("summary.json").exists(), "{what}: no summary");
     }

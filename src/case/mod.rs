@@ -553,7 +553,8 @@ impl Case {
     /// deserialise and validate.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, CaseError> {
         use std::io::Read;
-        let file = path.display().to_string();
+        // A path past 300 characters cut in messages (the docs' promise for long inputs).
+        let file = cut(&path.display().to_string(), 300);
         let io = |reason: String| CaseError::Io { file: file.clone(), reason };
         let mut bytes = Vec::new();
         std::fs::File::open(path)

@@ -141,7 +141,10 @@ impl RunDir {
     /// A run into the first `base/<case stem><suffix>-NNN` (NNN from 001) that this
     /// call creates: the name is claimed at once, so parallel runs get different ones.
     pub fn fresh(base: &Path, case: &Path, suffix: &str) -> Result<Self, RunDirError> {
-        let stem = case.file_stem().map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        // `wing.toml` names `wing-NNN`; a case file without `.toml` keeps its whole
+        // name (`paper-k0.75`, not `paper-k0`).
+        let name = if case.extension().is_some_and(|e| e == "toml") { case.file_stem() } else { case.file_name() };
+        let stem = name.map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
         let made_parent = (!base.exists()).then(|| base.to_path_buf());
         let target = claim(base, &format!("{stem}{suffix}"))?;
         match private_beside(&target) {
@@ -532,6 +535,18 @@ mod tests {
         let done = run.commit().expect("commit");
         assert_eq!(files(&done), [FILES, "a.txt"]);
         assert_eq!(files(root.path()), ["out"], "no private folder left beside it");
+    }
+
+    /// A fresh folder is named after the case file without its `.toml`, and after the
+    /// whole name of a file without one.
+    #[test]
+    fn a_fresh_folder_keeps_a_case_names_dots() {
+        let root = tempfile::tempdir().expect("tempdir");
+        for (case, name) in [("wing.toml", "wing-001"), ("paper-k0.75", "paper-k0.75-001"), ("a/b.v2.toml", "b.v2-001")]
+        {
+            let run = RunDir::fresh(root.path(), Path::new(case), "").expect("prepare");
+            assert_eq!(run.target(), root.path().join(name), "{case}");
+        }
     }
 
     /// A run that ends without a commit removes the folder above it where it made

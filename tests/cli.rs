@@ -125,6 +125,9 @@ fn check_prints_the_resolved_case() {
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("valid") && text.contains("amplitude_deg = 20"), "{text}");
+    // A shipped case says so (a user's local copy of the same name had silently lost to it).
+    let o = flapwing(&["check", "paper-k0.75"], dir.path());
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("# paper-k0.75.toml (shipped): valid"));
     // A variable `optimize` would refuse is refused here too.
     let bad = ["check", "paper-k0.75-twist", "--set", "optimize.variables=[\"twist1.amplitud_deg\"]"];
     let o = flapwing(&bad, dir.path());

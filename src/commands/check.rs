@@ -33,7 +33,9 @@ pub fn run(Args { case, set, budget }: Args) -> Result<()> {
         .advance()
         .with_context(|| format!("{}: the first step cannot be computed", path.display()))?;
     let mut out = String::new();
-    writeln!(out, "# {}: valid", path.display())?;
+    // A shipped case is named as its errors name it (the file of that name is not here).
+    let shipped = !path.exists() && path.to_str().and_then(flapwing::cases::shipped).is_some();
+    writeln!(out, "# {}{}: valid", path.display(), if shipped { " (shipped)" } else { "" })?;
     writeln!(
         out,
         "# span {:.6} m, root chord {:.6} m, S {:.6} m^2, omega {:.6} rad/s, period {:.6} s, dt {:.6} s",

@@ -43,6 +43,17 @@ pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseErr
     open_in(arg, overrides).map_err(|e| e.blamed_on_overrides(overrides))
 }
 
+/// The shipped case `name` with `overrides` applied, whatever files are here (the
+/// window's default case: a `paper-k0.75.toml` it saved here must not replace it).
+pub fn open_shipped(name: &str, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
+    let text = shipped(name)
+        .ok_or_else(|| CaseError::Io { file: name.into(), reason: "no shipped case has that name".into() })?;
+    let path = PathBuf::from(format!("{}.toml", name.strip_suffix(".toml").unwrap_or(name)));
+    Case::from_toml_str(text, &format!("{} (shipped)", path.display()), overrides)
+        .map(|case| (case, path))
+        .map_err(|e| e.blamed_on_overrides(overrides))
+}
+
 /// [`open`], its errors naming the file.
 fn open_in(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
     // `NAME` where `NAME.toml` is a file here: that file, as `NAME.toml` would be (a
@@ -119,6 +130,7 @@ mod tests {
         // Elsewhere the name is the shipped case.
         let (case, path) = open(Path::new("paper-k0.75"), &[]).expect("shipped");
         assert_eq!((case.flight.root_pitch_deg, path), (5.0, PathBuf::from("paper-k0.75.toml")));
+        assert_eq!(open_shipped("paper-k0.75", &[]).expect("shipped").0.flight.root_pitch_deg, 5.0);
     }
 
     /// Every file in `assets/cases` is shipped, and every shipped case is valid.

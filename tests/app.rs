@@ -246,6 +246,17 @@ fn playback_follows_the_loop_and_the_keys_step_through_stored_steps() {
     assert!(h.state().ui_state().loop_cycle && h.state().ui_state().view.is_none(), "the loop resumes");
 }
 
+/// The window with its case path a file `name` in a fresh folder (kept while the
+/// returned folder lives).
+fn harness_with_file(name: &str) -> (tempfile::TempDir, std::path::PathBuf, Harness<'static, App>) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let file = dir.path().join(name);
+    let mut h = harness();
+    h.state_mut().ui_state_mut().case_path = file.display().to_string();
+    h.run();
+    (dir, file, h)
+}
+
 /// Ask to close the window, as its close button does; the viewport commands of that
 /// frame.
 fn close(h: &mut Harness<'static, App>) -> Vec<egui::ViewportCommand> {
@@ -263,11 +274,7 @@ fn closing_with_unsaved_work_asks_first_and_can_save() {
     if !common::has_adapter("closing_with_unsaved_work_asks_first_and_can_save") {
         return;
     }
-    let dir = tempfile::tempdir().expect("temp dir");
-    let file = dir.path().join("mine.toml");
-    let mut h = harness();
-    h.state_mut().ui_state_mut().case_path = file.display().to_string();
-    h.run();
+    let (_dir, file, mut h) = harness_with_file("mine.toml");
     let cancelled = |c: &[egui::ViewportCommand]| c.contains(&egui::ViewportCommand::CancelClose);
     assert!(!cancelled(&close(&mut h)), "nothing to lose: the window closes");
     h.run();
@@ -290,6 +297,85 @@ fn closing_with_unsaved_work_asks_first_and_can_save() {
     let saved = Case::load(&file, &[]).expect("the design was saved");
     assert_eq!(saved.flight.root_pitch_deg, 8.0);
     assert!(h.state().unsaved().is_empty());
+}
+
+/// Save never writes a design the case check rejects (a user's saved file then
+/// failed to open, the window with it): the last good design, the one running, is
+/// written and the status bar says so, the rejected edit stays in the panels.
+#[test]
+fn save_writes_the_last_good_design_not_a_rejected_edit() {
+    if !common::has_adapter("save_writes_the_last_good_design_not_a_rejected_edit") {
+        return;
+    }
+    let (_dir, file, mut h) = harness_with_file("mine.toml");
+    // 0.5 periods: the averaging window (1 period) would start before step 0.
+    h.state_mut().ui_state_mut().case.time.periods = 0.5;
+    assert!(h.state().ui_state().case.resolve().is_err(), "the edit is one the check rejects");
+    h.get_by_label("Save").click();
+    h.run();
+    let saved = Case::load(&file, &[]).expect("the saved file opens");
+    assert_eq!(saved.time.periods, 1.5, "the design that runs was saved");
+    let error = h.state().ui_state().error.clone().unwrap_or_default();
+    assert!(error.contains("saved the last good design"), "{error}");
+    assert_eq!(h.state().ui_state().case.time.periods, 0.5, "the edit stays to be fixed");
+    assert!(!h.state().unsaved().is_empty(), "the edit itself is not saved");
+}
+
+/// Load asks first when the design has changes not saved, as closing does (a user's
+/// edit was gone without a word): "Keep working" keeps it, "Load without saving"
+/// loads.
+#[test]
+fn load_with_unsaved_changes_asks_first() {
+    if !common::has_adapter("load_with_unsaved_changes_asks_first") {
+        return;
+    }
+    let (_dir, file, mut h) = harness_with_file("other.toml");
+    let mut other = coarse();
+    other.flight.root_pitch_deg = 3.0;
+    std::fs::write(&file, other.to_toml_string()).expect("write");
+    h.state_mut().ui_state_mut().case.flight.root_pitch_deg = 8.0;
+    h.get_by_label("Load").click();
+    h.run();
+    let title = format!("Load {}?", file.display());
+    assert!(h.query_by_label(&title).is_some(), "the prompt is up");
+    h.get_by_label("Keep working").click();
+    h.run();
+    assert!(h.query_by_label(&title).is_none(), "kept working");
+    assert_eq!(h.state().ui_state().case.flight.root_pitch_deg, 8.0, "the edit is kept");
+    h.get_by_label("Load").click();
+    h.run();
+    h.get_by_label("Load without saving").click();
+    h.run();
+    assert_eq!(h.state().ui_state().case.flight.root_pitch_deg, 3.0, "loaded");
+    assert!(h.state().unsaved().is_empty());
+    // With nothing to lose it loads at once.
+    h.get_by_label("Load").click();
+    h.run();
+    assert!(h.query_by_label(&title).is_none(), "no prompt with nothing to lose");
+}
+
+/// A gradient of another design (one that finished while an edit waited behind it)
+/// is dropped once the edited design's run shows: a user saw the old design's dη
+/// listed under the new one's means.
+#[test]
+fn a_gradient_of_an_earlier_design_goes_when_the_new_run_shows() {
+    if !common::has_adapter("a_gradient_of_an_earlier_design_goes_when_the_new_run_shows") {
+        return;
+    }
+    let mut h = harness();
+    until(&mut h, "the first run", |a| state(a) == Some(RunState::Done));
+    let first = h.state().snapshot().expect("snapshot").generation;
+    let field = h.query_all_by_role(egui::accesskit::Role::SpinButton).next().expect("reduced frequency field");
+    field.set_value_accesskit(0.4);
+    h.step();
+    // As if the first design's gradient arrived after the edit was sent (the worker
+    // finishing it before it takes the edit).
+    let p = coarse().resolve().expect("params");
+    let g = flapwing::core::sensitivity::direct_gradients(&p, 1).expect("gradient");
+    h.state_mut().ui_state_mut().gradient = Some((first, g));
+    until(&mut h, "the edited design's run", |a| a.snapshot().is_some_and(|s| s.generation != first));
+    h.step();
+    assert!(h.state().ui_state().gradient.is_none(), "the earlier design's gradient is gone");
 }
 
 /// A window made very small squeezes the loads panel; grown again, the panel takes back

@@ -286,6 +286,10 @@ fn render_cli_rejects_bad_options_with_one_line() {
 #[test]
 fn gui_without_a_display_refuses_a_screenshot_or_measurement() {
     let dir = tempfile::tempdir().expect("tmp");
+    // Without a case named the window opens the shipped one, not a `paper-k0.75.toml`
+    // here (the window's default save path, which a user's plain `gui` then opened):
+    // this broken one would be refused first.
+    std::fs::write(dir.path().join("paper-k0.75.toml"), "[wing\n").expect("write");
     for (args, needle) in [
         (vec!["gui", "--screenshot", "shot.png", "--after", "1"], "--screenshot needs the window"),
         (vec!["gui", "--measure", "2"], "--measure needs the window"),

@@ -188,6 +188,41 @@ fn gradient_and_optimize_buttons_send_their_commands_once() {
     assert_eq!(h.state().actions.last(), Some(&Action::StopOptimizing));
 }
 
+/// The evaluations field follows the Case fields' rule: a count typed outside 1 to
+/// 200, or one not whole, is refused with its reason and the count kept (a user's
+/// 100000 became 200 and −5 became 1 without a word); a good one is taken.
+#[test]
+fn the_evaluation_count_is_refused_not_clamped() {
+    let mut h = optimization_harness();
+    h.run();
+    let field = |h: &mut Harness<'static, State>, text: &str| {
+        h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Optimize for").type_text(text);
+        h.run();
+        h.run();
+        h.key_press(egui::Key::Enter);
+        h.run();
+    };
+    let first = h.state().ui.optimize_evaluations;
+    for (text, why) in [
+        ("100000", "100000 is not a whole number from 1 to 200"),
+        ("-5", "-5 is not a whole"),
+        ("abc", "is not a number"),
+    ] {
+        h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Optimize for").click();
+        h.run();
+        field(&mut h, text);
+        assert_eq!(h.state().ui.optimize_evaluations, first, "{text}: kept");
+        let error = h.state().ui.error.clone().unwrap_or_default();
+        assert!(error.starts_with("Optimize for: ") && error.contains(why), "{text}: {error}");
+    }
+    h.state_mut().ui.error = None;
+    h.get_by_role_and_label(egui::accesskit::Role::SpinButton, "Optimize for").click();
+    h.run();
+    field(&mut h, "50");
+    assert_eq!(h.state().ui.optimize_evaluations, 50);
+    assert!(h.state().ui.error.is_none());
+}
+
 #[test]
 fn choosing_how_the_wake_is_drawn_keeps_the_run_and_is_saved() {
     let mut h = parameters_harness(spline_case());
@@ -333,6 +368,20 @@ fn the_status_bar_shows_the_message_the_error_and_a_large_design_to_confirm() {
     h.state_mut().ui.optimizing = Some(ui::Progress::starting(20, false));
     h.run();
     h.get_by_label(&format!("optimizing: evaluating the start...; {}", ui::LOCKED));
+    // A save while it runs is said over the progress for a few seconds (a user's
+    // Ctrl+S wrote the file without a word), then the progress is back.
+    h.state_mut().ui.status = "saved case.toml".into();
+    h.state_mut().ui.saved_at = Some(std::time::Instant::now());
+    h.run();
+    h.get_by_label("saved case.toml");
+    h.state_mut().ui.saved_at = std::time::Instant::now().checked_sub(std::time::Duration::from_secs(5));
+    h.run();
+    h.get_by_label(&format!("optimizing: evaluating the start...; {}", ui::LOCKED));
+    // A gradient being computed says so (an edit made meanwhile waits behind it).
+    h.state_mut().ui.optimizing = None;
+    h.state_mut().ui.gradient_pending = true;
+    h.run();
+    h.get_by_label_contains("computing the gradient");
 }
 
 #[test]

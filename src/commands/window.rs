@@ -107,7 +107,6 @@ mod with_gui {
     use flapwing::gui::app::Options;
     use flapwing::output::run_dir::RunDir;
     use flapwing::view::headless;
-    use std::path::PathBuf;
     use std::time::Duration;
 
     /// The case the workbench opens by default (shipped: built into the binary).
@@ -128,7 +127,12 @@ mod with_gui {
             measure: args.measure.map(|m| seconds("--measure", m.max(0.1))).transpose()?,
             measure_idle: args.idle,
         };
-        let (loaded, path) = open(&args.case.unwrap_or_else(|| PathBuf::from(DEFAULT_CASE)), &args.set)?;
+        // No case named: the shipped one, even where the window saved a file of its
+        // name here (`paper-k0.75.toml`, the default save path).
+        let (loaded, path) = match &args.case {
+            Some(case) => open(case, &args.set)?,
+            None => flapwing::cases::open_shipped(DEFAULT_CASE, &args.set)?,
+        };
         let has_display = std::env::var_os("DISPLAY").is_some() || std::env::var_os("WAYLAND_DISPLAY").is_some();
         if !has_display {
             // A screenshot or a measurement is of the window: without one, refuse

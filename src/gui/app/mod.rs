@@ -73,6 +73,8 @@ pub struct App {
     saved: Case,
     /// A close was asked for with work that would be lost: the prompt is up.
     close_prompt: bool,
+    /// A Load waiting for the user's word: the design has changes not saved.
+    load_prompt: Option<PathBuf>,
     /// The user chose to close: the next close request goes through.
     closing: bool,
     /// The loads panel's height as the user last chose it (or its default): a window
@@ -136,6 +138,7 @@ impl App {
             screenshot_requested: false,
             screenshot: Arc::default(),
             close_prompt: false,
+            load_prompt: None,
             plots_wanted: PLOTS_HEIGHT,
             plots_height: 0.0,
             closing: false,
@@ -213,6 +216,50 @@ impl App {
         }
     }
 
+    /// The prompt before a Load would replace a design with changes not saved: load
+    /// anyway, or keep working (as closing asks).
+    fn ask_before_loading(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.load_prompt.clone() else { return };
+        if self.st.case == self.saved {
+            self.load_prompt = None;
+            self.load(&path);
+            return;
+        }
+        let mut chosen = None;
+        egui::Modal::new(egui::Id::unique("load prompt")).show(ctx, |ui| {
+            ui.heading(format!("Load {}?", path.display()));
+            ui.label(format!("The design has changes not saved to {}; loading replaces them.", self.st.case_path));
+            ui.horizontal(|ui| {
+                if ui.button("Load without saving").clicked() {
+                    chosen = Some(true);
+                }
+                if ui.button("Keep working").clicked() {
+                    chosen = Some(false);
+                }
+            });
+        });
+        match chosen {
+            Some(true) => {
+                self.load_prompt = None;
+                self.load(&path);
+            }
+            Some(false) => self.load_prompt = None,
+            None => {}
+        }
+    }
+
+    /// Load `path` as the design (saved as it is on disk).
+    fn load(&mut self, path: &std::path::Path) {
+        match Case::load(path, &[]) {
+            Ok(case) => {
+                self.saved = case.clone();
+                self.set_case(case);
+                self.st.status = format!("loaded {}", path.display());
+            }
+            Err(e) => self.st.error = Some(e.to_string()),
+        }
+    }
+
     fn close_now(&mut self, ctx: &egui::Context) {
         self.close_prompt = false;
         self.closing = true;
@@ -267,23 +314,29 @@ impl App {
                     }
                 }
                 Action::Save(path) => {
-                    let text = self.st.case.to_toml_string();
-                    match output::write_atomic(&path, text.as_bytes()) {
+                    // A design the case check rejects is not written (the file would
+                    // not open again): the last good one, the one that runs, is, and
+                    // the panels keep the rejected edit to fix.
+                    let rejected = self.st.case.resolve().err();
+                    let design = if rejected.is_some() { self.st.committed.clone() } else { self.st.case.clone() };
+                    match output::write_atomic(&path, design.to_toml_string().as_bytes()) {
                         Ok(()) => {
                             self.st.status = format!("saved {}", path.display());
-                            self.saved = self.st.case.clone();
+                            self.st.saved_at = Some(Instant::now());
+                            if let Some(e) = rejected {
+                                self.st.error = Some(format!(
+                                    "saved the last good design (the one running) to {}, not the edit: {e}",
+                                    path.display()
+                                ));
+                            }
+                            self.saved = design;
                         }
                         Err(e) => self.st.error = Some(format!("{}: cannot write: {e}", path.display())),
                     }
                 }
-                Action::Load(path) => match Case::load(&path, &[]) {
-                    Ok(case) => {
-                        self.saved = case.clone();
-                        self.set_case(case);
-                        self.st.status = format!("loaded {}", path.display());
-                    }
-                    Err(e) => self.st.error = Some(e.to_string()),
-                },
+                // With changes not saved, the user says first (`ask_before_loading`).
+                Action::Load(path) if self.st.case != self.saved => self.load_prompt = Some(path),
+                Action::Load(path) => self.load(&path),
                 Action::Export(dir) => self.start_export(dir),
                 Action::StopOptimizing => self.worker.stop_optimizing(),
                 Action::ResetCamera => {
@@ -317,6 +370,10 @@ impl eframe::App for App {
         {
             // Colour scales over the whole run, so colours compare from step to step.
             self.scales = Scales::of(s.frames.iter().map(|f| f.as_ref()));
+            // A gradient of another design (one computed while an edit waited) goes.
+            if self.st.gradient.as_ref().is_some_and(|(g, _)| *g != s.generation) {
+                self.st.gradient = None;
+            }
         }
         self.snap = snap;
         let snap = self.snap.clone();
@@ -375,6 +432,7 @@ impl eframe::App for App {
         egui::CentralPanel::no_frame().show(ui, |ui| self.viewport(ui, shown));
         self.apply(actions);
         self.ask_before_closing(&ui.ctx().clone());
+        self.ask_before_loading(&ui.ctx().clone());
         if self.export.is_some() {
             self.export_one();
             ui.ctx().request_repaint();

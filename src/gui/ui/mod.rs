@@ -88,6 +88,9 @@ pub struct UiState {
     pub optimized: Option<String>,
     /// A gradient was asked for and has not arrived.
     pub gradient_pending: bool,
+    /// When the design was last saved (the status bar says so for a few seconds,
+    /// over a running optimization's progress too).
+    pub saved_at: Option<std::time::Instant>,
     /// Fields whose last edit was refused (outside the field's range, or not a
     /// number), by label, with the reason: drawn in red, not sent.
     pub invalid: std::collections::BTreeMap<&'static str, String>,
@@ -120,6 +123,7 @@ impl UiState {
             optimizing: None,
             optimized: None,
             gradient_pending: false,
+            saved_at: None,
             invalid: Default::default(),
             large: None,
             show_startup: false,

@@ -195,7 +195,8 @@ pub fn spline_editor(
         }
         let label = format!("{name} knot {k}");
         r.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, &label));
-        let slope = gradient.map_or(String::new(), |(g, _)| format!("; dη/d(knot) {:+.3e} per {unit}", g[k]));
+        let slope = gradient
+            .map_or(String::new(), |(g, _)| format!("; dη/d(knot) {:+.3e} per {}", g[k], unit.trim_end_matches('s')));
         r.on_hover_text(format!("knot {k} at t/T = {:.3}: {:.3} {unit}{slope}", k as f64 / n as f64, knots[k]));
     }
     let painter = ui.painter_at(rect);
@@ -235,16 +236,23 @@ pub fn spline_editor(
             painter
                 .line_segment([Pos2::new(base.x + dx, base.y), tip], Stroke::new(4.0, Color32::from_rgb(240, 160, 40)));
         }
-        let text = format!("bars: dη per {unit}, full height {gmax:.2e}");
-        // In the middle (the bounds' labels take the corners), at the top unless more
-        // knots sit there than at the bottom: a knot at its bound would cover it.
+        // Per unit in the singular ("dη per chord", the case unit being "chords").
+        let text = format!("bars: dη per {}, full height {gmax:.2e}", unit.trim_end_matches('s'));
+        // Between the bounds' labels in the corners (centred in what they leave, so a
+        // narrow editor's label does not run over "+0.7 chords"), at the top unless
+        // more knots sit there than at the bottom: a knot at its bound would cover it.
         let colour = Color32::from_rgb(240, 160, 40);
         let galley = painter.layout_no_wrap(text.clone(), egui::FontId::proportional(12.0), colour);
+        let width = |s: String| painter.layout_no_wrap(s, egui::FontId::proportional(12.0), colour).size().x + 6.0;
+        let left = inner.left() + width(format!("+{bound} {unit}"));
+        let (right_top, right_bottom) = (inner.right(), inner.right() - width("t/T = 1".into()));
+        let centre = |from: f32, to: f32| (0.5 * (from + to)).max(from + 0.5 * galley.size().x);
         let covered = |r: Rect| {
             (0..n).filter(|&k| r.expand(KNOT_RADIUS).contains(knot_position(inner, k, n, knots[k], bound))).count()
         };
-        let top = egui::Align2::CENTER_TOP.anchor_size(inner.center_top(), galley.size());
-        let bottom = egui::Align2::CENTER_BOTTOM.anchor_size(inner.center_bottom(), galley.size());
+        let top = egui::Align2::CENTER_TOP.anchor_size(Pos2::new(centre(left, right_top), inner.top()), galley.size());
+        let bottom = egui::Align2::CENTER_BOTTOM
+            .anchor_size(Pos2::new(centre(left, right_bottom), inner.bottom()), galley.size());
         let at = if covered(bottom) < covered(top) { bottom } else { top };
         painter.galley(at.min, galley, colour);
         // Painted text has no accessibility node of its own: give it one.

@@ -7,6 +7,9 @@ use super::{ACTIVE_MARGIN, Action, ERROR_RED, Progress, UiState, efficiency_text
 use crate::gui::worker::Command;
 use eframe::egui;
 
+/// The most evaluations "Optimize" takes in the window.
+pub const MAX_EVALUATIONS: u32 = 200;
+
 /// Lines of the results block (an optimizer's report, or a gradient's list).
 pub const RESULT_LINES: f32 = 6.0;
 
@@ -24,8 +27,38 @@ pub fn optimization(ui: &mut egui::Ui, st: &mut UiState) -> Vec<Action> {
             out.push(Action::Worker(Command::Gradient));
         }
         let l = ui.label("Optimize for");
-        ui.add(egui::DragValue::new(&mut st.optimize_evaluations).range(1..=200).suffix(" evaluations"))
-            .labelled_by(l.id);
+        // As the Case fields: a typed count outside 1 to 200, or text that is not a
+        // whole number, is refused with its reason, not clamped in silence.
+        let typed: std::cell::RefCell<Option<Option<f64>>> = std::cell::RefCell::new(None);
+        let parser = |s: &str| {
+            let v = s.trim().trim_end_matches("evaluations").trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            *typed.borrow_mut() = Some(v);
+            v
+        };
+        let before = st.optimize_evaluations;
+        let r = ui
+            .add(
+                egui::DragValue::new(&mut st.optimize_evaluations)
+                    .range(1..=MAX_EVALUATIONS)
+                    .suffix(" evaluations")
+                    .update_while_editing(false)
+                    .custom_parser(parser),
+            )
+            .labelled_by(l.id)
+            .on_hover_text(format!("1 to {MAX_EVALUATIONS}"));
+        if super::ended(&r) {
+            let why = match typed.into_inner() {
+                Some(None) => Some("is not a number".to_string()),
+                Some(Some(v)) if !(1.0..=f64::from(MAX_EVALUATIONS)).contains(&v) || v.fract() != 0.0 => {
+                    Some(format!("{v} is not a whole number from 1 to {MAX_EVALUATIONS}"))
+                }
+                _ => None,
+            };
+            if let Some(why) = why {
+                st.optimize_evaluations = before;
+                st.error = Some(format!("Optimize for: {why}; kept {before} evaluations"));
+            }
+        }
     });
     ui.horizontal(|ui| {
         if ui

@@ -535,3 +535,27 @@ fn the_gradient_check_passes_smooth_cases_and_flags_rough_ones() {
         other => panic!("expected a rough gradient, got {other:?}"),
     }
 }
+
+/// The window's gradient check (central differences in the case's own variables): the
+/// exact gradient of the Fig. 7 twisted case passes it; the same gradient with its
+/// largest dη made 100 times larger and of the other sign, as a rough free wake's
+/// can be, is warned of, naming the variable.
+#[test]
+fn a_design_gradient_far_from_its_central_difference_is_warned_of() {
+    use flapwing::core::optimize::{Warning, check_design_gradient};
+    use flapwing::core::sensitivity::{Method, gradients};
+    let p = shipped("paper-k0.75-twist.toml", &[]);
+    let g = gradients(&p, Method::Direct).expect("gradient");
+    assert_eq!(check_design_gradient(&p, &g).expect("check"), None, "the exact gradient is smooth here");
+    let mut rough = g.clone();
+    let k = (0..rough.efficiency.gradient.len())
+        .max_by(|&a, &b| rough.efficiency.gradient[a].abs().total_cmp(&rough.efficiency.gradient[b].abs()))
+        .expect("a variable");
+    rough.efficiency.gradient[k] *= -100.0;
+    match check_design_gradient(&p, &rough).expect("check") {
+        Some(Warning::RoughGradient { variable, function, .. }) => {
+            assert_eq!((variable.as_str(), function), (g.variables[k].name.as_str(), "efficiency"));
+        }
+        other => panic!("no warning: {other:?}"),
+    }
+}

@@ -492,11 +492,40 @@ impl Solver {
             gradients(&p, preferred_method(&p, variables)).map_err(WorkerError::Gradient)
         }) {
             Ok(g) => {
+                let seconds = t0.elapsed().as_secs_f64();
+                // Checked as the command line checks an optimization's last gradient
+                // (two plain simulations): at fine time steps with a small vortex core
+                // the means are rough, and the bars would draw that roughness as slopes.
                 let _ = self.events.send(Event::Gradient {
                     generation: self.generation,
-                    gradients: Box::new(g),
-                    seconds: t0.elapsed().as_secs_f64(),
+                    gradients: Box::new(g.clone()),
+                    seconds,
                 });
+                (self.wake)();
+                let check = case.resolve().ok().map(|p| crate::core::optimize::check_design_gradient(&p, &g));
+                match check {
+                    Some(Ok(Some(crate::core::optimize::Warning::RoughGradient {
+                        variable,
+                        function,
+                        direct,
+                        central,
+                    }))) => {
+                        let _ = self.events.send(Event::Notice(format!(
+                            "gradient check: the derivative of {function} along {variable} is {direct:.4e}, but \
+                             {central:.4e} by central differences (step {:e}): the means are rough in the design \
+                             here, and the bars show that roughness, not a slope (a larger wake.core_radius_chords \
+                             smooths them; docs/paper-results.md, \"Gradients at refined resolutions\")",
+                            crate::core::optimize::GRADIENT_CHECK_STEP
+                        )));
+                    }
+                    Some(Ok(Some(w))) => {
+                        let _ = self.events.send(Event::Notice(format!("gradient: {w}")));
+                    }
+                    Some(Err(e)) => {
+                        let _ = self.events.send(Event::Notice(format!("gradient: the check could not simulate: {e}")));
+                    }
+                    _ => {}
+                }
             }
             Err(error) => {
                 let _ = self.events.send(Event::JobEnded { job: Job::Gradient, error });

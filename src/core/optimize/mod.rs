@@ -352,6 +352,60 @@ impl Problem {
     }
 }
 
+/// [`Problem::gradient_check`] for gradients in the case's own design variables (the
+/// window's Gradient, of amplitudes, phases and knots; `g` computed at `p`): central
+/// differences (two plain simulations, step [`GRADIENT_CHECK_STEP`] in case units)
+/// along the variable whose dη times its Table 1 bound (360° for a phase) is
+/// largest, a sinusoid's amplitude within twice the step of zero left out (the means
+/// are not smooth in it there), and a warning where they and `g` differ by more
+/// than [`GRADIENT_CHECK_TOLERANCE`] in any of C_L, C_T, C_P and η.
+pub fn check_design_gradient(
+    p: &crate::core::params::Params<f64>,
+    g: &Gradients,
+) -> Result<Option<Warning>, SolveError> {
+    use crate::core::sensitivity::Coefficient;
+    let de = &g.efficiency.gradient;
+    let bound = |k: usize| {
+        let v = &g.variables[k];
+        if v.coefficient == Coefficient::Phase { 360.0 } else { TABLE1_BOUNDS[v.mode.index()] }
+    };
+    let smooth = |k: &usize| {
+        let v = &g.variables[*k];
+        v.coefficient != Coefficient::Amplitude || v.value.abs() > 2.0 * GRADIENT_CHECK_STEP
+    };
+    let Some(k) = (0..de.len().min(g.variables.len()))
+        .filter(|&k| de[k].is_finite())
+        .filter(smooth)
+        .max_by(|&a, &b| (de[a] * bound(a)).abs().total_cmp(&(de[b] * bound(b)).abs()))
+    else {
+        return Ok(None);
+    };
+    let v = &g.variables[k];
+    let at = |s: f64| {
+        let shifted = p.map_morphing(|mode, i, &x| {
+            if mode == v.mode && i == v.coefficient.index() { x + s * GRADIENT_CHECK_STEP * v.scale } else { x }
+        });
+        crate::core::sensitivity::values(&shifted)
+    };
+    let (plus, minus) = (at(1.0)?, at(-1.0)?);
+    let functions = |g: &Gradients| [&g.cl, &g.ct, &g.cp, &g.efficiency].map(|f| f.value);
+    let (fp, fm) = (functions(&plus), functions(&minus));
+    let names = ["C_L", "C_T", "C_P", "efficiency"];
+    let mut worst: Option<(f64, Warning)> = None;
+    for (j, f) in [&g.cl, &g.ct, &g.cp, &g.efficiency].into_iter().enumerate() {
+        let (direct, central) = (f.gradient[k], (fp[j] - fm[j]) / (2.0 * GRADIENT_CHECK_STEP));
+        let scale = direct.abs().max(central.abs());
+        let off = (direct - central).abs();
+        if scale > 1e-5 * f.value.abs() && off > GRADIENT_CHECK_TOLERANCE * scale {
+            let w = Warning::RoughGradient { variable: v.name.clone(), function: names[j], direct, central };
+            if worst.as_ref().is_none_or(|(o, _)| off / scale > *o) {
+                worst = Some((off / scale, w));
+            }
+        }
+    }
+    Ok(worst.map(|(_, w)| w))
+}
+
 /// The step of [`Problem::gradient_check`]'s central differences, in the variables'
 /// case units (degrees or chords), the tests' step: large beside roundoff, small
 /// beside the scale over which smooth means curve. (At 1e-3 some smooth paper cases

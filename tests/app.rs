@@ -390,6 +390,13 @@ fn the_loads_panel_grows_back_after_the_window_shrank() {
     h.step();
     let full = h.state().plots_height();
     assert!((full - 220.0).abs() < 1.0, "the default height: {full}");
+    // A 640 x 360 window keeps 160 points for the 3D view (the status bar takes 26): a
+    // user's kept 114.
+    h.set_size(egui::Vec2::new(640.0, 360.0));
+    h.step();
+    h.step();
+    let kept = h.state().plots_height();
+    assert!(kept <= 360.0 - 26.0 - 160.0 + 1.0, "the loads panel at 360 points: {kept}");
     h.set_size(egui::Vec2::new(640.0, 120.0));
     h.step();
     h.step();

@@ -415,10 +415,14 @@ impl eframe::App for App {
         // chose as far as the window allows, the 3D view keeping PLOTS_ROOM.
         let dragging = ui.input(|i| i.pointer.any_down());
         let floor = if dragging { 0.0 } else { self.plots_wanted.min(ui.available_height() - PLOTS_ROOM) };
+        // And a window made too small squeezes the panel (down to PLOTS_MIN) before
+        // the 3D view goes below PLOTS_ROOM: egui alone keeps the panel's height.
+        let ceiling = (ui.available_height() - PLOTS_ROOM).max(PLOTS_MIN);
         let plots = egui::Panel::bottom("plots")
             .frame(frame)
             .default_size(PLOTS_HEIGHT)
-            .min_size(floor.max(PLOTS_MIN))
+            .min_size(floor.max(PLOTS_MIN).min(ceiling))
+            .max_size(ceiling)
             .resizable(true)
             .show(ui, |ui| {
                 ui::loads(ui, &mut self.st, snap.as_deref(), shown);

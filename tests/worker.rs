@@ -79,6 +79,30 @@ fn pause_and_step_advance_one_step_at_a_time() {
     worker.wait_for(LONG, |s| s.step() > stepped.step() + 1).expect("running again");
 }
 
+/// A run's "done in" seconds are the seconds it computed, not the time it stood
+/// paused (a user's 18 s run read 47 s after a 20 s pause).
+#[test]
+fn a_runs_seconds_leave_out_the_time_it_stood_paused() {
+    let mut case = coarse(0.5);
+    // 240 steps: not done when Pause arrives, done a fraction of a second after Run.
+    case.time.periods = 20.0;
+    let worker = Worker::spawn(case, Arc::new(|| {})).expect("spawn");
+    let begun = std::time::Instant::now();
+    worker.send(Command::Pause).expect("send");
+    worker.wait_for(LONG, |s| s.state == RunState::Paused).expect("paused");
+    std::thread::sleep(Duration::from_millis(1500));
+    worker.send(Command::Run).expect("send");
+    worker.wait_for(LONG, |s| s.state == RunState::Done).expect("done");
+    let wall = begun.elapsed().as_secs_f64();
+    let seconds = worker
+        .events()
+        .iter()
+        .find_map(|e| if let Event::Finished { seconds, .. } = e { Some(*seconds) } else { None })
+        .expect("finished");
+    // The pause alone was 1.5 s of the wall time.
+    assert!(seconds < wall - 1.4, "computed {seconds} s of {wall} s, 1.5 s of it paused");
+}
+
 #[test]
 fn a_failing_design_reports_and_the_worker_lives_on() {
     let worker = Worker::spawn(coarse(0.5), Arc::new(|| {})).expect("spawn");

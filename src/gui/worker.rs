@@ -112,7 +112,7 @@ pub enum Event {
         generation: u64,
         /// Cycle means.
         means: Means<f64>,
-        /// Seconds it took.
+        /// Seconds it computed (its steps; not the time it stood paused).
         seconds: f64,
         /// What is physically impossible about the means, with the likely cause
         /// ([`crate::core::sanity::judge`], as the command line warns).
@@ -354,7 +354,9 @@ struct Solver {
     frames: Vec<Arc<Frame>>,
     history: Vec<LoadRow>,
     failed: Option<WorkerError>,
-    started: Instant,
+    /// Seconds the run of this generation has computed (its steps, not the time it
+    /// stood paused).
+    computed_s: f64,
     last_step_seconds: f64,
     sweep: Arc<Vec<[f32; 3]>>,
 }
@@ -379,7 +381,7 @@ impl Solver {
             frames: Vec::new(),
             history: Vec::new(),
             failed: None,
-            started: Instant::now(),
+            computed_s: 0.0,
             last_step_seconds: 0.0,
             sweep: Arc::default(),
         }
@@ -463,7 +465,7 @@ impl Solver {
         self.history.clear();
         self.failed = None;
         self.sim = None;
-        self.started = Instant::now();
+        self.computed_s = 0.0;
         let Some(case) = &self.case else { return };
         match case.resolve().map_err(WorkerError::from).and_then(|p| {
             crate::budget::plan(&p, 0, frames_bytes(&p), false)?;
@@ -630,13 +632,14 @@ impl Solver {
             Ok(Ok(())) => {
                 let Some(sim) = self.sim.take() else { return };
                 self.record(&sim);
+                self.computed_s += t0.elapsed().as_secs_f64();
                 let done = sim.is_done();
                 let means = sim.means();
                 let warnings =
                     if done { crate::core::sanity::judge(&means, sim.params()).warnings } else { Vec::new() };
                 self.sim = Some(sim);
                 if done {
-                    let seconds = self.started.elapsed().as_secs_f64();
+                    let seconds = self.computed_s;
                     let finished = Event::Finished { generation: self.generation, means, seconds, warnings };
                     let _ = self.events.send(finished);
                 }

@@ -34,11 +34,20 @@ fn y_tick(mark: egui_plot::GridMark, _range: &std::ops::RangeInclusive<f64>) -> 
 }
 
 /// The y grid's three line spacings in steps of 1, 2 and 5 (egui_plot's default steps
-/// by 10, so a range of about 90, the impulsive start's, got one labelled line: 0).
+/// by 10, so a range of about 90, the impulsive start's, got one labelled line: 0),
+/// each a multiple of the one before: 2 then 5 labelled 2, 4, 5, 6 together on a
+/// tall plot.
 fn one_two_five(input: egui_plot::GridInput) -> [f64; 3] {
     let a = nice_at_least(input.base_step_size);
-    let b = nice_at_least(2.01 * a);
-    [a, b, nice_at_least(2.01 * b)]
+    let b = coarser(a);
+    [a, b, coarser(b)]
+}
+
+/// The next spacing of 1, 2 and 5 times a power of ten that is a multiple of `a` (one
+/// of them): 1 → 2, 2 → 10, 5 → 10.
+fn coarser(a: f64) -> f64 {
+    let p = 10f64.powf(a.log10().floor());
+    if (a / p - 2.0).abs() < 1e-9 { 5.0 * a } else { 2.0 * a }
 }
 
 /// The least of 1, 2 and 5 times a power of ten that is at least `x` (> 0).
@@ -140,7 +149,18 @@ pub fn loads(ui: &mut egui::Ui, st: &mut UiState, snap: Option<&Snapshot>, shown
 
 #[cfg(test)]
 mod tests {
-    use super::nice_at_least;
+    use super::{coarser, nice_at_least};
+
+    /// Each coarser spacing is a multiple of the finer (so the labels of two levels
+    /// never mix, as 2, 4, 5, 6 did).
+    #[test]
+    fn grid_levels_nest() {
+        for (a, b) in [(1.0, 2.0), (2.0, 10.0), (5.0, 10.0), (0.02, 0.1), (50.0, 100.0), (10.0, 20.0)] {
+            assert!((coarser(a) - b).abs() < 1e-9 * b, "{a}: {}", coarser(a));
+            let k = coarser(a) / a;
+            assert!((k - k.round()).abs() < 1e-9, "{a}");
+        }
+    }
 
     #[test]
     fn grid_steps_go_one_two_five() {

@@ -396,6 +396,20 @@ fn a_design_change_clears_the_stale_messages() {
     assert_eq!(h.state().ui.optimized, None);
 }
 
+/// A refused field's red outline and reason go once a later edit is accepted, also
+/// when that edit waits as a large design for "Run it" (a user's stayed red).
+#[test]
+fn a_refusal_goes_when_a_later_edit_waits_as_a_large_design() {
+    let mut h = parameters_harness(spline_case());
+    h.run();
+    type_into(&mut h, 1, "1e9");
+    assert!(h.state().ui.invalid.contains_key("Reduced frequency k"));
+    // 400 steps a period over 1.25 periods: past the 5 s a design runs without asking.
+    type_into(&mut h, 7, "400");
+    assert!(h.state().ui.large.is_some(), "the design waits for Run it");
+    assert!(h.state().ui.invalid.is_empty(), "{:?}", h.state().ui.invalid);
+}
+
 #[test]
 fn one_step_asks_for_one_accepted_iteration() {
     let mut h = optimization_harness();

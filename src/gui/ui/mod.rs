@@ -150,6 +150,8 @@ impl UiState {
             Ok(params) => match crate::budget::plan(&params, 0, crate::gui::worker::frames_bytes(&params), false) {
                 Ok(p) if p.seconds.is_some_and(|s| s > LONG_RUN_S) => {
                     self.error = None;
+                    // As a sent design does: the refused edits were of the design before.
+                    self.invalid.clear();
                     self.large = Some((self.case.clone(), p.summary));
                     None
                 }

@@ -48,10 +48,13 @@ pub fn open(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseErr
 pub fn open_shipped(name: &str, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
     let text = shipped(name)
         .ok_or_else(|| CaseError::Io { file: name.into(), reason: "no shipped case has that name".into() })?;
+    shipped_case(name, text, overrides).map_err(|e| e.blamed_on_overrides(overrides))
+}
+
+/// The shipped case `name` (text `text`), named `NAME.toml (shipped)` in its errors.
+fn shipped_case(name: &str, text: &str, overrides: &[String]) -> Result<(Case, PathBuf), CaseError> {
     let path = PathBuf::from(format!("{}.toml", name.strip_suffix(".toml").unwrap_or(name)));
-    Case::from_toml_str(text, &format!("{} (shipped)", path.display()), overrides)
-        .map(|case| (case, path))
-        .map_err(|e| e.blamed_on_overrides(overrides))
+    Case::from_toml_str(text, &format!("{} (shipped)", path.display()), overrides).map(|case| (case, path))
 }
 
 /// [`open`], its errors naming the file.
@@ -66,11 +69,7 @@ fn open_in(arg: &Path, overrides: &[String]) -> Result<(Case, PathBuf), CaseErro
     // A folder of that name (a run written with `--out NAME`) is not a case file.
     let name = arg.to_str().filter(|_| !arg.is_file() && arg.components().count() == 1);
     match name.and_then(|n| shipped(n).map(|text| (n, text))) {
-        Some((n, text)) => {
-            let path = PathBuf::from(format!("{}.toml", n.strip_suffix(".toml").unwrap_or(n)));
-            let case = Case::from_toml_str(text, &format!("{} (shipped)", path.display()), overrides)?;
-            Ok((case, path))
-        }
+        Some((n, text)) => shipped_case(n, text, overrides),
         None => match Case::load(arg, overrides) {
             Err(CaseError::Io { file, reason }) if !arg.exists() => Err(CaseError::Io {
                 file,

@@ -16,21 +16,23 @@ pub(super) fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> CaseE
 /// Whether one of `overrides` (`key=value`) set case key `key`, or a table above it
 /// (`flight` for `flight.reduced_frequency`), or the list it indexes.
 pub fn set_by_overrides(overrides: &[String], key: &str) -> bool {
-    overrides
-        .iter()
-        .filter_map(|o| o.split_once('='))
-        .map(|(k, _)| k.trim())
-        .any(|k| key == k || key.strip_prefix(k).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('[')))
+    override_keys(overrides).any(|k| key == k || below(key, k))
 }
 
 /// Whether one of `overrides` set a key under case key `key` (`morphing.twist3.amplitude_deg`
 /// under `morphing.twist3`).
 pub(super) fn overrides_under(overrides: &[String], key: &str) -> bool {
-    overrides
-        .iter()
-        .filter_map(|o| o.split_once('='))
-        .map(|(k, _)| k.trim())
-        .any(|k| k.strip_prefix(key).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('[')))
+    override_keys(overrides).any(|k| below(k, key))
+}
+
+/// The keys `overrides` (`key=value`) set.
+fn override_keys(overrides: &[String]) -> impl Iterator<Item = &str> {
+    overrides.iter().filter_map(|o| o.split_once('=')).map(|(k, _)| k.trim())
+}
+
+/// Whether dotted key `key` lies under `table` (a field of it, or an element of it).
+fn below(key: &str, table: &str) -> bool {
+    key.strip_prefix(table).is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
 }
 
 pub(super) fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), CaseError> {

@@ -292,13 +292,8 @@ pub fn study(
                 carry_schedules(o, &mut case);
             }
         }
-        // What a failed row keeps: its variables and the warm start's frequency warning.
+        // The warm start's frequency warning, which a failed row keeps too.
         let warned = if r == 1 { None } else { warm_for(warm, r).and_then(|w| other_frequency(w, &case)) };
-        let variables = if r == 1 {
-            0
-        } else {
-            case.resolve().map_or(0, |p| flapwing::core::sensitivity::design_variables(&p).len())
-        };
         let result = if super::test_fault(&row) {
             Err(anyhow::anyhow!("{}: failed on purpose (FLAPWING_TEST_FAULT={row})", target.join(&row).display()))
         } else if r == 1 {
@@ -341,6 +336,12 @@ pub fn study(
         // (from the optima there are); the study then ends with an error naming it.
         let row = result.unwrap_or_else(|e| {
             tell!("row {r}: error: {e:#}");
+            // Its variables, as an optimized row counts them.
+            let variables = if r == 1 {
+                0
+            } else {
+                case.resolve().map_or(0, |p| flapwing::core::sensitivity::design_variables(&p).len())
+            };
             StudyRow {
                 variables,
                 warnings: warned.into_iter().collect(),

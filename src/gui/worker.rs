@@ -491,9 +491,9 @@ impl Solver {
                 return Err(WorkerError::NoDesignVariable);
             }
             crate::budget::plan(&p, variables, crate::core::sensitivity::preferred_method_bytes(&p, variables), false)?;
-            gradients(&p, preferred_method(&p, variables)).map_err(WorkerError::Gradient)
+            gradients(&p, preferred_method(&p, variables)).map(|g| (p, g)).map_err(WorkerError::Gradient)
         }) {
-            Ok(g) => {
+            Ok((p, g)) => {
                 let seconds = t0.elapsed().as_secs_f64();
                 // Checked as the command line checks an optimization's last gradient
                 // (two plain simulations): at fine time steps with a small vortex core
@@ -504,14 +504,8 @@ impl Solver {
                     seconds,
                 });
                 (self.wake)();
-                let check = case.resolve().ok().map(|p| crate::core::optimize::check_design_gradient(&p, &g));
-                match check {
-                    Some(Ok(Some(crate::core::optimize::Warning::RoughGradient {
-                        variable,
-                        function,
-                        direct,
-                        central,
-                    }))) => {
+                match crate::core::optimize::check_design_gradient(&p, &g) {
+                    Ok(Some(crate::core::optimize::Warning::RoughGradient { variable, function, direct, central })) => {
                         let _ = self.events.send(Event::Notice(format!(
                             "gradient check: the derivative of {function} along {variable} is {direct:.4e}, but \
                              {central:.4e} by central differences (step {:e}): the means are rough in the design \
@@ -520,13 +514,13 @@ impl Solver {
                             crate::core::optimize::GRADIENT_CHECK_STEP
                         )));
                     }
-                    Some(Ok(Some(w))) => {
+                    Ok(Some(w)) => {
                         let _ = self.events.send(Event::Notice(format!("gradient: {w}")));
                     }
-                    Some(Err(e)) => {
+                    Err(e) => {
                         let _ = self.events.send(Event::Notice(format!("gradient: the check could not simulate: {e}")));
                     }
-                    _ => {}
+                    Ok(None) => {}
                 }
             }
             Err(error) => {

@@ -319,28 +319,7 @@ impl Problem {
             self.evaluate_value(&x)
         };
         let (plus, minus) = (at(1.0)?, at(-1.0)?);
-        let functions = |g: &Gradients| [&g.cl, &g.ct, &g.cp, &g.efficiency].map(|f| f.value);
-        let (fp, fm) = (functions(&plus.g), functions(&minus.g));
-        let names = ["C_L", "C_T", "C_P", "efficiency"];
-        let mut worst: Option<(f64, Warning)> = None;
-        for (j, f) in [&e.g.cl, &e.g.ct, &e.g.cp, &e.g.efficiency].into_iter().enumerate() {
-            let (direct, central) = (f.gradient[k], (fp[j] - fm[j]) / (2.0 * GRADIENT_CHECK_STEP));
-            let scale = direct.abs().max(central.abs());
-            let off = (direct - central).abs();
-            // NaN compares false, so a NaN difference is no verdict either way.
-            if scale > 1e-5 * f.value.abs() && off > GRADIENT_CHECK_TOLERANCE * scale {
-                let w = Warning::RoughGradient {
-                    variable: self.variables[k].name.clone(),
-                    function: names[j],
-                    direct,
-                    central,
-                };
-                if worst.as_ref().is_none_or(|(o, _)| off / scale > *o) {
-                    worst = Some((off / scale, w));
-                }
-            }
-        }
-        Ok(worst.map(|(_, w)| w))
+        Ok(disagreement(&self.variables[k].name, &e.g, k, &plus.g, &minus.g))
     }
 
     /// [`Problem::gradient_check`] at `outcome`'s last point with gradients (none where
@@ -388,22 +367,31 @@ pub fn check_design_gradient(
         crate::core::sensitivity::values(&shifted)
     };
     let (plus, minus) = (at(1.0)?, at(-1.0)?);
+    Ok(disagreement(&v.name, g, k, &plus, &minus))
+}
+
+/// Where `g`'s derivatives along variable `k` (named `variable`) and the central
+/// difference of the values `plus` and `minus` (at ± [`GRADIENT_CHECK_STEP`]) differ by
+/// more than [`GRADIENT_CHECK_TOLERANCE`] of the larger in any of C_L, C_T, C_P and η
+/// (derivatives below 1e-5 of the function's value not compared), the worst of them.
+fn disagreement(variable: &str, g: &Gradients, k: usize, plus: &Gradients, minus: &Gradients) -> Option<Warning> {
     let functions = |g: &Gradients| [&g.cl, &g.ct, &g.cp, &g.efficiency].map(|f| f.value);
-    let (fp, fm) = (functions(&plus), functions(&minus));
+    let (fp, fm) = (functions(plus), functions(minus));
     let names = ["C_L", "C_T", "C_P", "efficiency"];
     let mut worst: Option<(f64, Warning)> = None;
     for (j, f) in [&g.cl, &g.ct, &g.cp, &g.efficiency].into_iter().enumerate() {
         let (direct, central) = (f.gradient[k], (fp[j] - fm[j]) / (2.0 * GRADIENT_CHECK_STEP));
         let scale = direct.abs().max(central.abs());
         let off = (direct - central).abs();
+        // NaN compares false, so a NaN difference is no verdict either way.
         if scale > 1e-5 * f.value.abs() && off > GRADIENT_CHECK_TOLERANCE * scale {
-            let w = Warning::RoughGradient { variable: v.name.clone(), function: names[j], direct, central };
+            let w = Warning::RoughGradient { variable: variable.to_string(), function: names[j], direct, central };
             if worst.as_ref().is_none_or(|(o, _)| off / scale > *o) {
                 worst = Some((off / scale, w));
             }
         }
     }
-    Ok(worst.map(|(_, w)| w))
+    worst.map(|(_, w)| w)
 }
 
 /// The step of [`Problem::gradient_check`]'s central differences, in the variables'

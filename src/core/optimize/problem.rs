@@ -212,17 +212,11 @@ impl Problem {
             let is_phase = v.coefficient == Coefficient::Phase;
             let is_amplitude = v.coefficient == Coefficient::Amplitude;
             if settings.sin_cos && (is_phase || is_amplitude) {
-                // The pair is handled at its amplitude (which comes first).
+                // The pair is handled at its amplitude (which comes first); `check_free`
+                // refused half a pair above.
                 let phase = j + 1;
                 if is_phase {
-                    // Free with its amplitude (handled there), or half a pair.
-                    if !is_free(&design[j - 1]) {
-                        return Err(OptimizeError::HalfPair { mode: v.mode.name().to_string() });
-                    }
                     continue;
-                }
-                if !is_free(&design[phase]) {
-                    return Err(OptimizeError::HalfPair { mode: v.mode.name().to_string() });
                 }
                 let (base, unit) = (v.mode.name(), v.mode.case_unit());
                 let (amp, ph) = (v.value, design[phase].value.to_radians());
